@@ -1,0 +1,23 @@
+"""ddmrc: non-iterative data-driven model reference control.
+
+Tune a fixed-order, linearly parameterised controller ``K(rho) = beta^T rho`` from one experiment so
+that the closed loop resembles a reference model ``M`` (K. van Heusden, *Non-Iterative Data-Driven
+Model Reference Control*, EPFL 2010): the correlation approach against noise (:func:`cbt`) and a
+convex H-infinity constraint that guarantees closed-loop stability (``delta_N``).
+
+The public names are re-exported here; each is documented in its module.
+"""
+
+from . import (signals, systems, structures, stability, solve, results, evaluation, montecarlo, plotting,
+               exceptions, plants, correlation, data)
+from .systems import qtf
+from .data import Experiment
+from .correlation import cbt
+from .results import TuningResult
+from .exceptions import DDMRCError, InfeasibleError, InputError, InputTypeError, SolverError
+
+__all__ = ["qtf", "Experiment", "cbt", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
+           "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
+           "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data"]
+
+__version__ = "0.1.0"

@@ -1,0 +1,299 @@
+"""Correlation-based tuning (CbT), T §2.4 and §3.2-3.3.
+
+The controller minimises the correlation criterion (2.31)
+
+    J_{N,l1}(rho) = f(rho)^T f(rho),   f(rho) = 1/N sum_t zeta(t) eps_c(t, rho),
+
+between the instruments ``zeta`` (lagged excitation, two-sided (2.29) or causal (2.48)) and the
+error of the tuning scheme,
+
+* open loop, T (2.10): ``eps_c = L [M r - K(rho)(1 - M) y]``;
+* closed loop, T (2.11): ``eps_c = L [M u2 - K(rho)(1 - M) y]``.
+
+``eps_c`` is affine in ``rho``, so ``f(rho) = b - A rho`` and ``J = ||A rho - b||^2``: the unconstrained
+optimum has a closed form, and the stability constraints of chapter 3 add second-order cones.
+
+For periodic data everything is computed on one period of the period-averaged signals, in the
+frequency domain: the filters are applied exactly at the DFT lines (periodic steady state), the
+correlations are inverse FFTs of cross-spectra, and for an FIR structure the columns of ``A`` are
+cyclic shifts of one correlation (a Toeplitz matrix), so the cost does not grow with the number
+of periods nor with the number of parameters beyond forming ``A``.
+"""
+
+import time
+
+import numpy as np
+
+from .data import Experiment
+from .exceptions import InputError, InputTypeError
+from .results import TuningResult
+from .solve import LinearProblem, solve_problem
+from .stability import stability_constraint, circulant_lmi
+from .structures import Structure
+from .systems import check_model, one_minus, _polyval_q, as_tf, qcoeffs
+from .signals import windowed_spectrum
+
+__all__ = ["cbt", "correlation_problem"]
+
+
+def _check_common(experiment, structure, l1, instruments):
+    if not isinstance(experiment, Experiment):
+        raise InputTypeError(f"`experiment` must be a ddmrc.Experiment, got {type(experiment).__name__}.")
+    if not isinstance(structure, Structure):
+        raise InputTypeError("`structure` must be a ddmrc.structures.Structure (e.g. structures.fir(7)), "
+                             f"got {type(structure).__name__}.")
+    if isinstance(l1, (bool, np.bool_)) or int(l1) != l1 or l1 < 0:
+        raise InputError(f"`l1` must be a non-negative integer number of lags, got {l1!r}.")
+    if instruments not in ("two-sided", "causal"):
+        raise InputError(f"`instruments` must be 'two-sided' (T (2.29)) or 'causal' (T (2.48)), got {instruments!r}.")
+    l1 = int(l1)
+    lags = np.arange(-l1, l1 + 1) if instruments == "two-sided" else np.arange(0, l1 + 1)
+    if lags.size < structure.n_params:
+        raise InputError(f"`l1` = {l1} gives {lags.size} correlation lags for {structure.n_params} parameters: "
+                         f"the criterion cannot determine them. Use l1 >= "
+                         f"{(structure.n_params - 1 + 1) // 2 if instruments == 'two-sided' else structure.n_params - 1}.")
+    return l1, lags
+
+
+def _filter_response(F, w, Ts, name="F"):
+    """Frequency response of an optional user filter (transfer function) at ``w``."""
+    if F is None:
+        return np.ones_like(w, dtype=complex)
+    b, a = qcoeffs(as_tf(F, Ts, name))
+    return _polyval_q(b, w) / _polyval_q(a, w)
+
+
+def _periodic_problem(exp, mn, md, structure, lags, L, F):
+    Np = exp.period
+    if lags.max() > (Np - 1) // 2:
+        raise InputError(f"`l1` = {lags.max()} exceeds (Np - 1)/2 = {(Np - 1) // 2} for periodic data of period "
+                         f"{Np} (T §2.4.4): lags beyond half a period alias. Reduce `l1`.")
+    D = exp.dft
+    R, Y = D["R"], D["Y"]
+    X = D["U2"] if exp.closed_loop else R
+    w = 2 * np.pi * np.arange(Np) / Np
+    onum, oden = one_minus(mn, md)
+    Mw = _polyval_q(mn, w) / _polyval_q(md, w)
+    oneM = _polyval_q(onum, w) / _polyval_q(oden, w)
+    Fw = _filter_response(F, w, exp.Ts)
+    if isinstance(L, str) and L == "exact":
+        # (2.45) open loop, (2.41) closed loop: F (1 - M) / Phi, Phi = Phi_r or Phi_{r u2}
+        Phi = np.conj(R) * X / Np
+        num = Fw * oneM
+        zero_num = np.abs(num) <= 1e-12 * max(np.abs(num).max(), 1e-300)
+        tiny = np.abs(Phi) <= 1e-10 * np.abs(Phi).max()
+        bad = tiny & ~zero_num
+        if bad.any():
+            which = "Phi_r" if not exp.closed_loop else "Phi_ru2"
+            raise InputError(f"the spectrum {which} vanishes at the lines k = {np.flatnonzero(bad)[:6].tolist()} where "
+                             "the exact filter L = F(1 - M)/Phi divides by it (assumption A6 fails): excite every "
+                             "line (e.g. a PRBS or a full multisine), or use L='1-M'.")
+        Lw = np.where(zero_num, 0.0, num / np.where(tiny, 1.0, Phi))
+        lname = "exact (2.45)" if not exp.closed_loop else "exact (2.41)"
+    elif isinstance(L, str) and L == "1-M":
+        Lw = Fw * oneM
+        lname = "F(1-M)"
+    elif isinstance(L, str):
+        raise InputError(f"`L` must be 'exact', '1-M' or a transfer function, got {L!r}.")
+    else:
+        Lw = _filter_response(L, w, exp.Ts, "L")
+        lname = "user"
+    cR = np.conj(R)
+    t0 = np.real(np.fft.ifft(cR * (Lw * Mw * X))) / Np
+    b = t0[lags % Np]
+    if structure.is_fir:
+        base = Lw * oneM * Y
+        f0 = np.real(np.fft.ifft(cR * base)) / Np
+        i = np.arange(structure.n_params) + structure._fir_delay
+        A = f0[(lags[:, None] - i[None, :]) % Np]
+    else:
+        P = structure.freqresp_times(w, onum, oden, name="1 - M")
+        f = np.real(np.fft.ifft(cR * (Lw * Y) * P, axis=1)) / Np
+        A = f[:, lags % Np].T
+    return LinearProblem(A, b), lname
+
+
+def _nonperiodic_problem(exp, mn, md, structure, lags, L, F, l2):
+    from scipy.signal import lfilter
+    N = exp.N
+    l1 = int(np.abs(lags).max())
+    if l1 >= N // 2:
+        raise InputError(f"`l1` = {l1} is too large for N = {N} samples; use l1 much smaller than N.")
+    onum, oden = one_minus(mn, md)
+    x = exp.u2 if exp.closed_loop else exp.r
+    fnum, fden = (np.ones(1), np.ones(1)) if F is None else qcoeffs(as_tf(F, exp.Ts, "F"))
+    if isinstance(L, str) and L in ("exact", "1-M"):
+        lnum = np.convolve(fnum, onum)
+        lden = np.convolve(fden, oden)
+    elif isinstance(L, str):
+        raise InputError(f"`L` must be 'exact', '1-M' or a transfer function, got {L!r}.")
+    else:
+        lnum, lden = qcoeffs(as_tf(L, exp.Ts, "L"))
+    # target L M x and regressors L beta_i (1 - M) y (integrators cancelled against 1 - M)
+    target = lfilter(np.convolve(lnum, mn), np.convolve(lden, md), x)
+    cols = structure.filter(exp.y, np.convolve(lnum, onum), np.convolve(lden, oden), name="1 - M")
+    lname = "F(1-M)" if not isinstance(L, str) or L == "1-M" else "exact (2.33) with windowed spectrum"
+    if isinstance(L, str) and L == "exact":
+        # divide by the windowed (cross-)spectrum Phi_r (2.33) or Phi_ru2 (2.41), non-causally by FFT
+        nfft = 1 << int(np.ceil(np.log2(2 * N)))
+        wf = 2 * np.pi * np.arange(nfft // 2 + 1) / nfft
+        _, Phi = windowed_spectrum(exp.r, x, l2, wf)
+        if np.any(np.abs(Phi) <= 1e-10 * np.abs(Phi).max()):
+            raise InputError("the windowed input spectrum vanishes at some frequency, where the filter (2.33) "
+                             "divides by it; use L='1-M' or a larger `l2`.")
+        target = np.fft.irfft(np.fft.rfft(target, nfft) / Phi, nfft)[:N]
+        cols = np.fft.irfft(np.fft.rfft(cols, nfft, axis=1) / Phi, nfft, axis=1)[:, :N]
+    nfft = 1 << int(np.ceil(np.log2(N + l1 + 1)))
+    Rr = np.conj(np.fft.rfft(exp.r, nfft))
+    ct = np.fft.irfft(Rr * np.fft.rfft(target, nfft), nfft) / N
+    cc = np.fft.irfft(Rr * np.fft.rfft(cols, nfft, axis=1), nfft, axis=1) / N
+    return LinearProblem(cc[:, lags % nfft].T, ct[lags % nfft]), lname
+
+
+def correlation_problem(experiment, M, structure, *, l1, F=None, instruments="two-sided", L="exact", l2=None):
+    """The correlation criterion (2.31) as a :class:`~ddmrc.solve.LinearProblem` ``||A rho - b||^2``.
+
+    Parameters are those of :func:`cbt`.  Returns ``(problem, lags, filter_name)``.
+    """
+    l1, lags = _check_common(experiment, structure, l1, instruments)
+    mn, md = check_model(M, experiment.Ts, "M")
+    if experiment.periodic:
+        prob, lname = _periodic_problem(experiment, mn, md, structure, lags, L, F)
+    else:
+        prob, lname = _nonperiodic_problem(experiment, mn, md, structure, lags, L, F, l1 if l2 is None else l2)
+    return prob, lags, lname
+
+
+def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instruments="two-sided", solver=None,
+        L="exact", frequencies=None, l2=None, scheme=None, form="dft", method="active-set"):
+    """Correlation-based tuning with optional stability constraints (T §2.4, §3.2-3.3).
+
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop data (T Fig 2.1) or closed-loop data (T Fig 2.2); periodic if it declares a
+        ``period``.
+    M : control.TransferFunction
+        Reference model (stable, proper, sampled at the data's ``Ts``).
+    structure : Structure
+        Controller parameterisation ``K(rho) = beta^T rho`` (:mod:`ddmrc.structures`).
+    l1 : int
+        Number of lags of the instruments: ``zeta(t) = [r(t+l1) .. r(t-l1)]`` (two-sided, (2.29)) or
+        ``[r(t) .. r(t-l1)]`` (causal, (2.48)).  For periodic data ``l1 <= (Np - 1)/2``.
+    F : control.TransferFunction, optional
+        User weighting filter of (2.1) (default 1).
+    delta_N : float, optional
+        Bound of the stability constraint ``delta-hat(rho) <= delta_N`` (0 < delta_N < 1).
+        ``None``: unconstrained, solved in closed form.
+    Ms : control.TransferFunction, optional
+        Model of the stability condition.  Default: ``M`` for open-loop data (Lemma 3.1, (3.6));
+        the closed loop in the data for closed-loop data ((3.19)).
+    instruments : {"two-sided", "causal"}
+    solver : str, optional
+        cvxpy solver for the constrained problem (default ``"CLARABEL"``).
+    L : {"exact", "1-M"} or control.TransferFunction
+        The filter of the tuning scheme.  ``"exact"``: ``F(1 - M)/Phi_r`` (2.45) for open-loop,
+        ``F(1 - M)/Phi_{r u2}`` (2.41) for closed-loop data, applied exactly at the DFT lines of
+        periodic data (with windowed spectra, width ``l2``, for non-periodic data).
+        ``"1-M"``: ``F(1 - M)`` (the spectrum taken as 1, as in T's examples).  A transfer function
+        is used as given.
+    frequencies : array_like, optional
+        Constraint frequencies in rad/sample (see :func:`ddmrc.stability.periodic_constraint`).
+    l2 : int, optional
+        Spectral window half-width for non-periodic data (default ``l1``).
+    scheme : {"open-loop", "closed-loop"}, optional
+        Assert which scheme the data come from (by default read from the experiment).
+    form : {"dft", "lmi"}
+        Stability constraints as the DFT cones (3.16) or as the circulant-matrix LMI (3.26)
+        (Theorem 3.5; open-loop periodic data, small problems only).
+    method : {"active-set", "direct"}
+        Constrained solver strategy (see :func:`ddmrc.solve.solve_problem`).
+
+    Returns
+    -------
+    TuningResult
+
+    Raises
+    ------
+    InputError
+        Bad arguments (each message names the argument and the fix).
+    InfeasibleError
+        When no controller in the structure satisfies the stability constraints.
+
+    Examples
+    --------
+    The delay example of T §3.6.1, noise-free:
+
+    >>> import ddmrc
+    >>> from ddmrc import plants, signals, structures
+    >>> G = ddmrc.qtf([0, 1], [1], 1)
+    >>> M = ddmrc.qtf([0.95, 0.05], [1], 1)
+    >>> exp = plants.open_loop_experiment(plants.LinearPlant(G), signals.prbs(6, 4), period=63)
+    >>> res = ddmrc.cbt(exp, M, structures.fir(0), l1=31)
+    >>> round(float(res.rho[0]), 2)
+    -2.67
+    """
+    t0 = time.perf_counter()
+    if scheme is not None:
+        want = {"open-loop": False, "closed-loop": True}.get(scheme)
+        if want is None:
+            raise InputError(f"`scheme` must be 'open-loop' or 'closed-loop', got {scheme!r}.")
+        if want and not experiment.closed_loop:
+            raise InputError("the closed-loop scheme (T Fig 2.2) needs the controller output `u1` and the plant "
+                             "input `u2` in the Experiment; pass u1= or u2= when building it.")
+        if not want and experiment.closed_loop:
+            raise InputError("scheme='open-loop' was asked for closed-loop data (the Experiment has u1/u2).")
+    if delta_N is not None and not (0 < delta_N < 1):
+        raise InputError(f"`delta_N` must lie in (0, 1) (Theorem 3.1), got {delta_N!r}.")
+    if form not in ("dft", "lmi"):
+        raise InputError(f"`form` must be 'dft' or 'lmi', got {form!r}.")
+    prob, lags, lname = correlation_problem(experiment, M, structure, l1=l1, F=F, instruments=instruments,
+                                            L=L, l2=l2)
+    ms = Ms if Ms is not None else (None if experiment.closed_loop else M)
+    if not experiment.periodic and l2 is None:
+        l2 = int(l1)
+    con = stability_constraint(experiment, structure, delta_N=delta_N, Ms=ms, frequencies=frequencies, l2=l2)
+    t1 = time.perf_counter()
+    if delta_N is not None and form == "lmi":
+        out = _solve_lmi(prob, experiment, structure, ms, delta_N, solver)
+    else:
+        out = solve_problem(prob, con if delta_N is not None else None, method=method, solver=solver)
+    t2 = time.perf_counter()
+    Dh = con.values(out.rho)
+    if delta_N is not None and form == "lmi":
+        out.active = np.abs(Dh) >= delta_N * (1 - 1e-5)
+    return TuningResult(
+        rho=out.rho, controller=structure.controller(out.rho, experiment.Ts), status=out.status,
+        criterion=out.criterion, delta_hat=float(np.max(np.abs(Dh))), active=out.active,
+        solve_time=out.solve_time, frequencies=con.w, Delta_hat=Dh, delta_N=delta_N, structure=structure,
+        method="CbT " + ("closed loop" if experiment.closed_loop else "open loop")
+        + (", periodic" if experiment.periodic else ""),
+        timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
+        info={"lags": lags, "L": lname, "iterations": out.iterations, "working_set": out.working_set,
+              "constraint": con.description, "problem": prob, "form": form})
+
+
+def _solve_lmi(prob, experiment, structure, Ms, delta_N, solver):
+    """The constrained problem with the circulant LMI (3.26) instead of the DFT cones."""
+    import cvxpy as cp
+    from .solve import SolveOutcome
+    from .exceptions import InfeasibleError, SolverError
+
+    t0 = time.perf_counter()
+    Crr, C0, Cc = circulant_lmi(experiment, structure, Ms=Ms)
+    Np = Crr.shape[0]
+    rho = cp.Variable(structure.n_params)
+    Ce = C0 - sum(rho[i] * Cc[i] for i in range(structure.n_params))
+    Z = cp.bmat([[delta_N ** 2 * (Crr @ Crr), Ce], [Ce.T, np.eye(Np)]])
+    cons = [(Z + Z.T) / 2 >> 0]
+    p = cp.Problem(cp.Minimize(cp.sum_squares(prob.A @ rho - prob.b)), cons)
+    try:
+        p.solve(solver=solver or "CLARABEL")
+    except cp.error.SolverError as e:
+        raise SolverError(f"the SDP solver failed on the circulant LMI (3.26): {e}") from e
+    if p.status in ("infeasible", "infeasible_inaccurate"):
+        raise InfeasibleError("no controller satisfies the circulant LMI (3.26); reconsider the reference model.")
+    if rho.value is None:
+        raise SolverError(f"the SDP solver returned status {p.status!r} on the circulant LMI (3.26).")
+    r = np.asarray(rho.value, dtype=float)
+    return SolveOutcome(r, "optimal", prob.criterion(r), None, 1, None, time.perf_counter() - t0)

@@ -1,0 +1,12 @@
+"""Simulated plants and the experiments run on them.
+
+All plants follow one protocol: ``Ts``, ``reset(seed=None) -> y0`` and ``step(u) -> y`` (one
+sample, zero-order hold, measurement noise included).  :class:`LinearPlant` also carries its
+transfer function for exact evaluation and simulates whole signals at once.
+"""
+
+from .linear import LinearPlant, LTIFilter
+from .experiments import open_loop_experiment, closed_loop_experiment
+from . import benchmarks
+
+__all__ = ["LinearPlant", "LTIFilter", "open_loop_experiment", "closed_loop_experiment", "benchmarks"]

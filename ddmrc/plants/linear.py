@@ -1,0 +1,123 @@
+"""Linear plants given by a discrete transfer function, and a one-sample-at-a-time LTI filter."""
+
+import numpy as np
+from scipy.signal import lfilter
+
+from ..exceptions import InputError
+from ..systems import as_tf, qcoeffs, is_stable
+
+__all__ = ["LinearPlant", "LTIFilter"]
+
+
+def _rng(seed):
+    if isinstance(seed, np.random.Generator):
+        return seed
+    return np.random.default_rng(seed)
+
+
+class LTIFilter:
+    """A discrete SISO filter stepped one sample at a time (direct form II transposed).
+
+    Used to run controllers in loops with plants that only offer ``step`` (PyBullet models).
+
+    Examples
+    --------
+    >>> f = LTIFilter([1.0], [1.0, -1.0])   # integrator
+    >>> [f.step(1.0) for _ in range(3)]
+    [1.0, 2.0, 3.0]
+    """
+
+    def __init__(self, num, den):
+        if hasattr(num, "dt"):
+            num, den = qcoeffs(num)
+        b = np.asarray(num, dtype=float)
+        a = np.asarray(den, dtype=float)
+        n = max(b.size, a.size)
+        self.b = np.pad(b, (0, n - b.size)) / a[0]
+        self.a = np.pad(a, (0, n - a.size)) / a[0]
+        self.z = np.zeros(n - 1)
+
+    @classmethod
+    def from_tf(cls, sys):
+        """Filter from a :class:`control.TransferFunction`."""
+        return cls(*qcoeffs(sys))
+
+    def reset(self):
+        """Zero the state."""
+        self.z[:] = 0.0
+
+    def step(self, x):
+        """Output for the input sample ``x``."""
+        b, a, z = self.b, self.a, self.z
+        y = b[0] * x + (z[0] if z.size else 0.0)
+        if z.size:
+            z[:-1] = z[1:] + b[1:-1] * x - a[1:-1] * y
+            z[-1] = b[-1] * x - a[-1] * y
+        return float(y)
+
+
+class LinearPlant:
+    """Linear plant ``y = G u + H e`` with white noise ``e`` of standard deviation ``noise_std``.
+
+    Follows the plant protocol of ddmrc (``Ts``, ``reset``, ``step``) and also simulates whole
+    signals at once (:meth:`simulate`), which the experiment functions use for speed.
+
+    Parameters
+    ----------
+    G : control.TransferFunction
+        Discrete plant (may be unstable; then only closed-loop experiments apply).
+    H : control.TransferFunction, optional
+        Stable, monic noise model (default 1: white output noise).
+    noise_std : float
+        Standard deviation of ``e`` (0: noise free).
+    """
+
+    def __init__(self, G, *, H=None, noise_std=0.0):
+        self.G = as_tf(G, name="G")
+        self.Ts = float(self.G.dt)
+        self.H = None if H is None else as_tf(H, self.Ts, "H")
+        if self.H is not None and not is_stable(self.H):
+            raise InputError("the noise model `H` must be stable.")
+        if not np.isfinite(noise_std) or noise_std < 0:
+            raise InputError(f"`noise_std` must be a non-negative number, got {noise_std!r}.")
+        self.noise_std = float(noise_std)
+        self._g = qcoeffs(self.G)
+        self._h = (np.ones(1), np.ones(1)) if self.H is None else qcoeffs(self.H)
+        self.reset()
+
+    def __repr__(self):
+        return f"LinearPlant(G={self._g}, noise_std={self.noise_std})"
+
+    def noise(self, n, rng, noise_std=None, warmup=500):
+        """``n`` samples of ``v = H e`` (stationary: a warm-up of ``warmup`` samples is discarded)."""
+        s = self.noise_std if noise_std is None else noise_std
+        if s == 0:
+            return np.zeros(n)
+        e = _rng(rng).normal(0.0, s, n + warmup)
+        return lfilter(*self._h, e)[warmup:]
+
+    def simulate(self, u, *, noise_std=None, seed=None):
+        """Output for the input ``u`` from zero initial state, plus noise."""
+        u = np.asarray(u, dtype=float)
+        return lfilter(*self._g, u) + self.noise(u.size, seed, noise_std)
+
+    # --- plant protocol -------------------------------------------------------------------
+    def reset(self, seed=None):
+        """Zero state, new noise stream; returns the first measurement ``y(0)``."""
+        self._fg = LTIFilter(*self._g)
+        self._fh = LTIFilter(*self._h)
+        self._rng = _rng(seed)
+        return self._meas_noise()
+
+    def _meas_noise(self):
+        if self.noise_std == 0:
+            return 0.0
+        return self._fh.step(self._rng.normal(0.0, self.noise_std))
+
+    def step(self, u):
+        """Apply ``u`` for one sample (zero-order hold); return the next measurement ``y(t+1)``."""
+        if self._g[0][0] != 0:
+            raise InputError("step() needs a strictly proper plant (b0 = 0): with a direct feedthrough the "
+                             "measurement would depend on the input of the same sample.")
+        self._fg.step(float(u))          # advances the state; with b0 = 0 the next output is z[0]
+        return float(self._fg.z[0]) + self._meas_noise()

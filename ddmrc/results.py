@@ -1,0 +1,102 @@
+"""Result objects returned by the tuning methods."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["TuningResult"]
+
+
+@dataclass
+class TuningResult:
+    """Result of a data-driven controller tuning (:func:`ddmrc.cbt`, ...).
+
+    Attributes
+    ----------
+    rho : ndarray
+        Controller parameters.
+    controller : control.TransferFunction
+        ``K(rho)``.
+    status : str
+        ``"optimal"`` (no stability constraint active, or unconstrained) or
+        ``"optimal (constraints active)"``.
+    criterion : float
+        Value of the data-driven criterion at ``rho`` (``J_{N,l1}(rho)``, T (2.31), for CbT).
+    delta_hat : float or None
+        Estimate ``delta-hat(rho) = max_k |Delta-hat(e^{j w_k}, rho)|`` of the stability condition
+        (T (3.7), (3.15)) at the constraint frequencies, computed also for unconstrained designs.
+    active : ndarray of bool or None
+        Which constraint frequencies are active (None when unconstrained).
+    solve_time : float
+        Seconds spent in the solver (data reduction excluded; see ``timings``).
+    frequencies : ndarray or None
+        Constraint frequencies in rad/sample (divide by ``Ts`` for rad/s).
+    Delta_hat : ndarray or None
+        Complex ``Delta-hat(e^{j w_k}, rho)`` at ``frequencies``.
+    delta_N : float or None
+        The bound used (None when unconstrained).
+    structure : Structure
+        The controller structure.
+    method : str
+        Which estimator produced the result.
+    timings : dict
+        ``{"reduce": s, "solve": s, "total": s}``.
+    info : dict
+        Estimator-specific details (lags, filter, iterations, working set, ...).
+    """
+
+    rho: np.ndarray
+    controller: object
+    status: str
+    criterion: float
+    delta_hat: float = None
+    active: np.ndarray = None
+    solve_time: float = 0.0
+    frequencies: np.ndarray = None
+    Delta_hat: np.ndarray = None
+    delta_N: float = None
+    structure: object = None
+    method: str = ""
+    timings: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n_active(self):
+        """Number of active constraint frequencies (0 when unconstrained)."""
+        return 0 if self.active is None else int(np.count_nonzero(self.active))
+
+    @property
+    def constraint_active(self):
+        """True if at least one stability constraint is active at the optimum."""
+        return self.n_active > 0
+
+    def __repr__(self):
+        d = "" if self.delta_hat is None else f", delta_hat={self.delta_hat:.4g}"
+        a = "" if self.active is None else f", active at {self.n_active} frequencies"
+        rho = np.array2string(np.asarray(self.rho), precision=4, threshold=8)
+        return f"TuningResult({self.method}: rho={rho}, status={self.status!r}{d}{a})"
+
+    def plot(self, ax=None, Ts=None):
+        """Plot ``|Delta-hat(e^{jw})|`` at the constraint frequencies against ``delta_N``.
+
+        Returns the matplotlib axes.
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6, 3.2))
+        if self.frequencies is None:
+            ax.text(0.5, 0.5, "no constraint data", ha="center", transform=ax.transAxes)
+            return ax
+        Ts = Ts if Ts is not None else (getattr(self.controller, "dt", 1.0) or 1.0)
+        w = self.frequencies / Ts
+        ax.semilogx(w, np.abs(self.Delta_hat), "k.-", ms=3, lw=0.8, label=r"$|\hat\Delta(e^{j\omega})|$")
+        if self.delta_N is not None:
+            ax.axhline(self.delta_N, color="0.5", ls="--", label=r"$\delta_N$")
+            if self.active is not None and self.active.any():
+                ax.plot(w[self.active], np.abs(self.Delta_hat)[self.active], "o", mfc="none", color="C3",
+                        label="active")
+        ax.set_xlabel("frequency [rad/s]")
+        ax.set_ylabel("magnitude")
+        ax.legend(frameon=False)
+        return ax

@@ -1,0 +1,190 @@
+"""Data-driven stability constraints (T chapter 3).
+
+Theorem 3.1: ``K(rho)`` stabilises ``G`` if ``Delta(rho) = Ms - K(rho) G (1 - Ms)`` is stable and
+``delta(rho) = ||Delta(rho)||_inf <= delta_N < 1``.  ``Delta`` is the transfer function from ``r`` to
+an error signal that the data give for every ``rho``:
+
+* open loop, T (3.6): ``eps_s = Ms r - K(rho)(1 - Ms) y`` (Lemma 3.1: ``Ms = M`` for stable
+  minimum-phase plants);
+* closed loop, T (3.19): ``eps_s = -u1 - K(rho) y`` (``Ms`` is the closed loop seen in the data);
+  with closed-loop data and a given ``Ms``: ``eps_s = Ms u2 - K(rho)(1 - Ms) y`` against ``u2``.
+
+Its frequency response is estimated as ``Phi_{r eps_s} / Phi_{r u}``: for periodic data exactly at
+the DFT lines (3.13)-(3.16), for non-periodic data with windowed spectra (3.7)-(3.10).  The
+estimate is affine in ``rho``, so each frequency gives one second-order cone.
+:func:`circulant_lmi` gives the equivalent LMI of Theorem 3.5.
+"""
+
+import numpy as np
+
+from .exceptions import InputError
+from .signals import windowed_spectrum
+from .solve import StabilityConstraint
+from .systems import check_model, one_minus, _polyval_q, lsim
+
+__all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
+           "default_lines"]
+
+
+def default_lines(X, n_int_excluded=False):
+    """Default constraint lines ``k = 0..floor((Np-1)/2)`` where the input DFT ``X`` is nonzero.
+
+    T (3.16) uses all these lines.  With ``n_int_excluded`` the DC line is left out (the closed-loop
+    error (3.19) has ``K(rho)`` unbounded at DC when the structure has an integrator).
+    """
+    Np = X.size
+    k = np.arange((Np - 1) // 2 + 1)
+    mag = np.abs(X[k])
+    k = k[mag > 1e-8 * mag.max()]
+    if n_int_excluded:
+        k = k[k > 0]
+    return k
+
+
+def _lines_from(frequencies, Np):
+    w = np.atleast_1d(np.asarray(frequencies, dtype=float))
+    kf = w * Np / (2 * np.pi)
+    k = np.rint(kf).astype(int)
+    if np.any(np.abs(kf - k) > 1e-6) or np.any(k < 0) or np.any(k > (Np - 1) // 2 + (Np % 2 == 0)):
+        raise InputError(f"`frequencies` must be DFT lines 2*pi*k/{Np} in [0, pi] (rad/sample) for periodic "
+                         "data with this period.")
+    return np.unique(k)
+
+
+def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequencies=None):
+    """Stability constraint (3.16) from periodic data (open loop (3.6) or closed loop (3.19)).
+
+    Parameters
+    ----------
+    experiment : Experiment
+        Periodic data.
+    structure : Structure
+    delta_N : float, optional
+        Bound; ``None`` builds the estimate only (bound 1).
+    Ms : control.TransferFunction, optional
+        For open-loop data the model of Lemma 3.1 (default: required, pass ``M``).  For closed-loop
+        data, ``None`` uses (3.19); a given ``Ms`` uses ``Ms u2 - K(1 - Ms) y`` against ``u2``.
+    frequencies : array_like, optional
+        Constraint frequencies in rad/sample, on the DFT grid ``2 pi k / Np``.  Default: every
+        line ``k = 0..floor((Np-1)/2)`` that the input excites (T (3.16)); the DC line is left out
+        for (3.19) with an integral structure.
+
+    Returns
+    -------
+    StabilityConstraint
+    """
+    exp = experiment
+    Np = exp.period
+    F = exp.dft
+    R, Y = F["R"], F["Y"]
+    use_ms = (not exp.closed_loop) or Ms is not None
+    if not exp.closed_loop and Ms is None:
+        raise InputError("open-loop data need `Ms` (Lemma 3.1 uses Ms = M).")
+    X = F["U2"] if (exp.closed_loop and use_ms) else R
+    if frequencies is None:
+        k = default_lines(X, n_int_excluded=(not use_ms and structure.n_int > 0))
+    else:
+        k = _lines_from(frequencies, Np)
+        if not use_ms and structure.n_int and np.any(k == 0):
+            raise InputError("the DC line cannot be used in the closed-loop constraint (3.19) with an integral "
+                             "controller structure (K(rho) is infinite at DC); leave w = 0 out of `frequencies`.")
+        if np.any(np.abs(X[k]) <= 1e-8 * np.abs(X).max()):
+            raise InputError("some `frequencies` are not excited by the input (its DFT vanishes there); the "
+                             "estimate Phi_r eps / Phi_r divides by zero. Leave those lines out.")
+    w = 2 * np.pi * k / Np
+    ratio = Y[k] / X[k]
+    if use_ms:
+        msn, msd = check_model(Ms, exp.Ts, "Ms")
+        onum, oden = one_minus(msn, msd)
+        c = _polyval_q(msn, w) / _polyval_q(msd, w)
+        D = structure.freqresp_times(w, onum, oden, name="1 - Ms") * ratio
+        desc = "(3.16) with eps_s = Ms u - K(rho)(1 - Ms) y"
+    else:
+        c = -F["U1"][k] / R[k]
+        D = structure.freqresp(w) * ratio
+        desc = "(3.16) with the closed-loop error (3.19) eps_s = -u1 - K(rho) y"
+    bound = np.full(k.size, 1.0 if delta_N is None else float(delta_N))
+    return StabilityConstraint(c, D.T, bound, w, desc, {"lines": k, "Np": Np})
+
+
+def nonperiodic_constraint(experiment, structure, *, delta_N=None, Ms=None, l2, frequencies=None):
+    """Stability constraint (3.10) from non-periodic data with windowed spectral estimates.
+
+    ``Delta-hat(w_k) = Phi-hat_{r eps_s}(w_k) / Phi-hat_{r u}(w_k)`` with rectangular lag window
+    ``|tau| <= l2`` (3.8) at ``w_k = 2 pi k / (2 l2 + 1)``, ``k = 0..l2`` by default.
+    """
+    exp = experiment
+    if int(l2) != l2 or l2 < 1 or l2 >= exp.N // 2:
+        raise InputError(f"`l2` must be an integer in 1..{exp.N // 2 - 1} (the spectral window half-width), "
+                         f"got {l2!r}.")
+    l2 = int(l2)
+    use_ms = (not exp.closed_loop) or Ms is not None
+    if not exp.closed_loop and Ms is None:
+        raise InputError("open-loop data need `Ms` (Lemma 3.1 uses Ms = M).")
+    x = exp.u2 if (exp.closed_loop and use_ms) else exp.r
+    w = None if frequencies is None else np.atleast_1d(np.asarray(frequencies, dtype=float))
+    if use_ms:
+        msn, msd = check_model(Ms, exp.Ts, "Ms")
+        onum, oden = one_minus(msn, msd)
+        s0 = lsim((msn, msd), x)
+        cols = structure.filter(exp.y, onum, oden, name="1 - Ms")
+        desc = "(3.10) with eps_s = Ms u - K(rho)(1 - Ms) y"
+    else:
+        s0 = -exp.u1
+        cols = structure.filter(exp.y)
+        desc = "(3.10) with the closed-loop error (3.19) eps_s = -u1 - K(rho) y"
+    w, Px = windowed_spectrum(exp.r, x, l2, w)
+    if np.any(np.abs(Px) <= 1e-10 * np.abs(Px).max()):
+        raise InputError("the windowed input spectrum vanishes at some constraint frequency; choose other "
+                         "`frequencies` or a larger `l2`.")
+    _, P0 = windowed_spectrum(exp.r, s0, l2, w)
+    _, Pc = windowed_spectrum(exp.r, cols, l2, w)
+    c = P0 / Px
+    D = (Pc / Px).T
+    bound = np.full(w.size, 1.0 if delta_N is None else float(delta_N))
+    return StabilityConstraint(c, D, bound, w, desc, {"l2": l2})
+
+
+def stability_constraint(experiment, structure, *, delta_N=None, Ms=None, frequencies=None, l2=None):
+    """Stability constraint from any experiment: (3.16) for periodic data, (3.10) otherwise."""
+    if experiment.periodic:
+        return periodic_constraint(experiment, structure, delta_N=delta_N, Ms=Ms, frequencies=frequencies)
+    if l2 is None:
+        raise InputError("non-periodic data need the spectral window `l2` for the stability constraint (3.10).")
+    return nonperiodic_constraint(experiment, structure, delta_N=delta_N, Ms=Ms, l2=l2, frequencies=frequencies)
+
+
+def _circulant(x):
+    """C[i, j] = x[(j - i) mod N] (T §3.4: each row a cyclic shift of the one above)."""
+    N = x.size
+    idx = (np.arange(N)[None, :] - np.arange(N)[:, None]) % N
+    return x[idx]
+
+
+def circulant_lmi(experiment, structure, *, Ms):
+    """Data of the circulant-matrix LMI (3.26) of Theorem 3.5 for open-loop periodic data.
+
+    Returns ``(C_rr, C0, Ccols)`` with ``C_rr = C(R_r)`` and the affine map
+    ``C_{r eps_s}(rho) = C0 - sum_i rho_i Ccols[i]``, all ``Np x Np`` circulant matrices of the
+    periodic correlations (normalised by ``1/N``, which leaves the LMI unchanged).  The LMI
+
+        [[delta_N^2 C_rr C_rr, C_{r eps}(rho)], [C_{r eps}(rho)^T, I]] >= 0
+
+    is equivalent to ``|Phi_{r eps_s}(w_k, rho)| <= delta_N Phi_r(w_k)`` at all ``Np`` lines.
+    """
+    exp = experiment
+    if not exp.periodic or exp.closed_loop:
+        raise InputError("the circulant LMI (3.26) is implemented for open-loop periodic data.")
+    Np = exp.period
+    F = exp.dft
+    R, Y = F["R"], F["Y"]
+    w = 2 * np.pi * np.arange(Np) / Np
+    msn, msd = check_model(Ms, exp.Ts, "Ms")
+    onum, oden = one_minus(msn, msd)
+    E0 = _polyval_q(msn, w) / _polyval_q(msd, w) * R
+    Ec = structure.freqresp_times(w, onum, oden, name="1 - Ms") * Y
+    cR = np.conj(R)
+    r_rr = np.real(np.fft.ifft(cR * R)) / Np
+    r0 = np.real(np.fft.ifft(cR * E0)) / Np
+    rc = np.real(np.fft.ifft(cR * Ec, axis=1)) / Np
+    return _circulant(r_rr), _circulant(r0), np.array([_circulant(v) for v in rc])

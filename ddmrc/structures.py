@@ -1,0 +1,267 @@
+"""Linearly parameterised controller structures ``K(q^-1, rho) = beta(q^-1)^T rho`` (T (2.7)).
+
+Every structure is stored in one form: the basis functions share a denominator,
+
+    beta_i(q^-1) = n_i(q^-1) / ( d(q^-1) (1 - q^-1)^m ),
+
+where ``m`` counts the integrators (poles at q = 1) that every basis function carries.  Keeping
+the integrators apart lets ddmrc cancel them exactly against the zeros of ``1 - M`` at 1
+(T §2.4.1, remark; T §3.2), so that terms such as ``K(rho)(1 - M)`` are evaluated as the stable
+filters they are, also at DC, instead of dividing zero by zero.
+"""
+
+import numpy as np
+
+from .exceptions import InputError
+from .systems import (qtf, qcoeffs, polymul, remove_unit_roots, unit_root_multiplicity, _polyval_q, _trim)
+
+__all__ = ["Structure", "fir", "laguerre", "integral", "fixed", "pid"]
+
+
+class Structure:
+    """A linearly parameterised controller structure.
+
+    Parameters
+    ----------
+    nums : array_like, shape (n_params, L)
+        Numerators ``n_i`` in powers of q^-1 over the common denominator.
+    den : array_like
+        Common denominator ``d`` (stable, without the integrators).
+    n_int : int
+        Number of integrators ``(1 - q^-1)`` in every basis function.
+    Ts : float
+        Default sampling time of the controllers returned by :meth:`controller`.
+    name : str
+        Short description.
+    """
+
+    def __init__(self, nums, den=(1.0,), n_int=0, Ts=1.0, name="custom", fir_delay=None):
+        nums = np.atleast_2d(np.asarray(nums, dtype=float))
+        if nums.ndim != 2 or nums.shape[0] == 0:
+            raise InputError("`nums` must be a 2-D array with one numerator per parameter.")
+        if not np.all(np.isfinite(nums)):
+            raise InputError("`nums` contains NaN or inf.")
+        den = _trim(np.asarray(den, dtype=float))
+        if den[0] == 0:
+            raise InputError("`den` must have a nonzero leading coefficient.")
+        r = np.roots(den) if den.size > 1 else np.zeros(0)
+        if r.size and np.any(np.abs(r) >= 1):
+            raise InputError("the common denominator `den` must be stable; put integrators in `n_int` "
+                             "(other unstable controller poles are not supported).")
+        self.nums = nums / den[0]
+        self.den = den / den[0]
+        self.n_int = int(n_int)
+        self.Ts = float(Ts)
+        self.name = name
+        self._fir_delay = fir_delay
+
+    @property
+    def n_params(self):
+        """Number of parameters ``n_rho``."""
+        return self.nums.shape[0]
+
+    @property
+    def is_fir(self):
+        """True for a plain FIR basis ``q^-(delay+i)``, which ddmrc exploits through its Toeplitz structure."""
+        return self._fir_delay is not None
+
+    def __repr__(self):
+        return f"<Structure {self.name}: {self.n_params} parameters, {self.n_int} integrator(s)>"
+
+    def _full_den(self):
+        d = self.den
+        for _ in range(self.n_int):
+            d = np.convolve(d, [1.0, -1.0])
+        return d
+
+    def controller(self, rho, Ts=None):
+        """The controller ``K(rho)`` as a :class:`control.TransferFunction`.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters, length :attr:`n_params`.
+        Ts : float, optional
+            Sampling time (default: the structure's ``Ts``).
+        """
+        rho = np.asarray(rho, dtype=float).ravel()
+        if rho.size != self.n_params:
+            raise InputError(f"`rho` has {rho.size} entries; this structure has {self.n_params} parameters.")
+        return qtf(rho @ self.nums, self._full_den(), self.Ts if Ts is None else Ts)
+
+    def basis(self, i, Ts=None):
+        """The basis function ``beta_i`` as a transfer function."""
+        return qtf(self.nums[i], self._full_den(), self.Ts if Ts is None else Ts)
+
+    def freqresp(self, w):
+        """Basis responses ``beta_i(e^{jw})``, shape ``(n_params, len(w))`` (inf at DC with integrators)."""
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d = _polyval_q(self._full_den(), w)
+            return self._num_resp(w) / d
+
+    def _num_resp(self, w):
+        if self.is_fir:
+            k = np.arange(self.n_params) + self._fir_delay
+            return np.exp(-1j * np.outer(k, w))
+        z1 = np.exp(-1j * w)
+        # Horner on all numerators at once
+        out = np.zeros((self.n_params, w.size), dtype=complex)
+        for c in self.nums.T[::-1]:
+            out = out * z1 + c[:, None]
+        return out
+
+    def _reduce_filter(self, fnum, name):
+        fnum = _trim(np.asarray(fnum, dtype=float))
+        if self.n_int:
+            m = unit_root_multiplicity(fnum)
+            if m < self.n_int:
+                raise InputError(
+                    f"the controller structure has {self.n_int} integrator(s) but {name} has only {m} zero(s) "
+                    "at 1, so K(rho)(1 - M) is unstable and the criterion is unbounded (T §2.4.1, §3.2). "
+                    "Choose M with unit static gain (M(1) = 1) and as many zeros of 1 - M at 1 as the loop "
+                    "has integrators, or drop the integrator from the structure.")
+            fnum = remove_unit_roots(fnum, self.n_int)
+        return fnum
+
+    def freqresp_times(self, w, fnum, fden, name="the filter"):
+        """``beta_i(e^{jw}) F(e^{jw})`` with the integrators cancelled exactly against zeros of ``F`` at 1.
+
+        ``F = fnum/fden`` (q^-1 coefficients), typically ``1 - M``.  Finite at DC.
+
+        Raises
+        ------
+        InputError
+            If ``F`` has fewer zeros at 1 than the structure has integrators.
+        """
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        fred = self._reduce_filter(fnum, name)
+        scal = _polyval_q(fred, w) / (_polyval_q(fden, w) * _polyval_q(self.den, w))
+        return self._num_resp(w) * scal
+
+    def filter(self, x, fnum=(1.0,), fden=(1.0,), name="the filter"):
+        """Time-domain signals ``beta_i F x`` from zero initial conditions, shape ``(n_params, N)``."""
+        from scipy.signal import lfilter
+        fred = self._reduce_filter(fnum, name)
+        z = lfilter(fred, np.asarray(fden, dtype=float), np.asarray(x, dtype=float))
+        n = self.n_params
+        if self.is_fir:
+            out = np.zeros((n, z.size))
+            for i in range(n):
+                s = i + self._fir_delay
+                out[i, s:] = z[: z.size - s] if s < z.size else 0.0
+            return out
+        z = lfilter([1.0], self.den, z)
+        return np.array([lfilter(self.nums[i], [1.0], z) for i in range(n)])
+
+    def unit_static_gain_row(self):
+        """Row ``a`` with ``a @ rho = K(1)`` for structures without integrators."""
+        if self.n_int:
+            raise InputError("the static gain of a structure with integrators is infinite.")
+        return self.nums.sum(axis=1) / self.den.sum()
+
+
+def fir(order, delay=0, Ts=1.0):
+    """FIR structure ``rho_0 q^-delay + ... + rho_order q^-(delay+order)`` (``order + 1`` parameters).
+
+    Examples
+    --------
+    >>> fir(2).controller([1, 0.5, 0.25])
+    TransferFunction(array([1.  , 0.5 , 0.25]), array([1., 0., 0.]), 1.0)
+    """
+    if int(order) != order or order < 0:
+        raise InputError(f"`order` must be a non-negative integer, got {order!r}.")
+    n = int(order) + 1
+    nums = np.zeros((n, n + delay))
+    nums[np.arange(n), np.arange(n) + delay] = 1.0
+    return Structure(nums, [1.0], 0, Ts, name=f"FIR order {order}", fir_delay=int(delay))
+
+
+def integral(order, Ts=1.0):
+    """Integral structure ``(rho_0 + rho_1 q^-1 + ... + rho_order q^-order) / (1 - q^-1)`` (T §3.6.2)."""
+    if int(order) != order or order < 0:
+        raise InputError(f"`order` must be a non-negative integer, got {order!r}.")
+    n = int(order) + 1
+    return Structure(np.eye(n), [1.0], 1, Ts, name=f"integral, numerator order {order}")
+
+
+def laguerre(n, pole, Ts=1.0, constant=True):
+    """Laguerre basis with pole ``pole`` (T §2.5: order 30, pole 0.8).
+
+    With ``constant=True`` the first basis function is 1 (a direct feedthrough) and the other
+    ``n - 1`` are the discrete Laguerre functions
+    ``sqrt(1 - a^2) q^-1 (q^-1 - a)^(i-1) / (1 - a q^-1)^i``, ``i = 1..n-1``; with
+    ``constant=False`` all ``n`` are Laguerre functions.
+    """
+    if int(n) != n or n < 1:
+        raise InputError(f"`n` must be a positive integer, got {n!r}.")
+    a = float(pole)
+    if not -1 < a < 1:
+        raise InputError(f"`pole` must lie in (-1, 1) for a stable basis, got {pole!r}.")
+    n = int(n)
+    idx = range(0, n) if constant else range(1, n + 1)
+    nden = n - 1 if constant else n
+    den = polymul(*([[1.0, -a]] * nden)) if nden else np.ones(1)
+    g = np.sqrt(1 - a * a)
+    nums = []
+    for i in idx:
+        if i == 0:
+            p = den.copy()
+        else:
+            p = polymul([0.0, g], *([[-a, 1.0]] * (i - 1)), *([[1.0, -a]] * (nden - i)))
+        nums.append(p)
+    L = max(len(p) for p in nums)
+    nums = np.array([np.pad(p, (0, L - len(p))) for p in nums])
+    return Structure(nums, den, 0, Ts, name=f"Laguerre n={n}, pole {a}")
+
+
+def fixed(num_fixed, den_fixed, order, Ts=1.0):
+    """Free FIR numerator of order ``order`` times a fixed factor ``num_fixed/den_fixed``.
+
+    ``K(rho) = (rho_0 + ... + rho_order q^-order) num_fixed(q^-1) / den_fixed(q^-1)``; as K1 in
+    T §2.5 (a fixed notch and fixed poles).  Roots of ``den_fixed`` at 1 become integrators.
+    Complex-conjugate factors can be given as real polynomials, e.g. ``(1 - z q^-1)(1 - z* q^-1)
+    = 1 - 2 Re(z) q^-1 + |z|^2 q^-2``.
+    """
+    if int(order) != order or order < 0:
+        raise InputError(f"`order` must be a non-negative integer, got {order!r}.")
+    nf = _trim(np.asarray(num_fixed, dtype=float))
+    df = _trim(np.asarray(den_fixed, dtype=float))
+    m = unit_root_multiplicity(df)
+    dred = remove_unit_roots(df, m)
+    n = int(order) + 1
+    nums = np.array([np.convolve(np.eye(n)[i], nf) for i in range(n)])
+    return Structure(nums, dred, m, Ts, name=f"fixed factor x FIR order {order}")
+
+
+def pid(Ts, Tf=0.0, terms="pid"):
+    """PID structure, linear in ``rho = [Kp, Ki, Kd]`` (the ones in ``terms``).
+
+    ``K = Kp + Ki Ts / (1 - q^-1) + Kd (1 - q^-1) / (Tf + Ts - Tf q^-1)``: backward-Euler
+    integral and a derivative filtered with time constant ``Tf`` (seconds).
+    """
+    if not np.isfinite(Ts) or Ts <= 0:
+        raise InputError(f"`Ts` must be a positive sampling time, got {Ts!r}.")
+    if Tf < 0:
+        raise InputError(f"`Tf` must be non-negative, got {Tf!r}.")
+    terms = terms.lower()
+    if not terms or set(terms) - set("pid"):
+        raise InputError(f"`terms` must be a combination of 'p', 'i', 'd', got {terms!r}.")
+    dd = np.array([Tf + Ts, -Tf]) / (Tf + Ts)          # derivative filter denominator, normalised
+    has_i = "i" in terms
+    den = dd if "d" in terms else np.ones(1)
+    one = [1.0, -1.0] if has_i else [1.0]              # (1 - q^-1)^n_int multiplies non-integral terms
+    rows = []
+    if "p" in terms:
+        rows.append(polymul(one, den))
+    if has_i:
+        rows.append(Ts * den)
+    if "d" in terms:
+        rows.append(polymul(one, [1.0, -1.0]) / (Tf + Ts))
+    L = max(len(p) for p in rows)
+    nums = np.array([np.pad(p, (0, L - len(p))) for p in rows])
+    return Structure(nums, den, 1 if has_i else 0, Ts, name=f"{terms.upper()} (Tf={Tf})")
+
+
+def _coeffs_of(sys):
+    return qcoeffs(sys)

@@ -1,0 +1,354 @@
+"""Thin helpers over python-control for discrete-time SISO systems written in powers of q^-1.
+
+The thesis writes every operator as a ratio of polynomials in the backward shift ``q^-1``
+(``G(q^-1) = 0.7893 q^-3 / (1 - 1.418 q^-1 + ...)``).  :func:`qtf` builds a
+:class:`control.TransferFunction` from such coefficients and :func:`qcoeffs` gives them back;
+internally ddmrc works with the q^-1 coefficient arrays because filtering
+(:func:`scipy.signal.lfilter`) and frequency evaluation use them directly.
+
+Frequency responses are evaluated as ``H(e^{jw}) = B(e^{-jw}) / A(e^{-jw})`` with ``w`` in
+rad/sample; multiply by ``1/Ts`` to get rad/s.
+"""
+
+import numpy as np
+import control
+from scipy import signal
+
+from .exceptions import InputError, InputTypeError
+
+__all__ = [
+    "qtf", "qcoeffs", "as_tf", "freqresp", "polymul", "polyadd", "unit_root_multiplicity",
+    "remove_unit_roots", "is_stable", "is_proper", "is_strictly_proper", "closed_loop",
+    "characteristic_polynomial", "is_stabilizing", "lsim", "lsim_periodic", "freq_grid",
+    "dft_frequencies", "h2norm2", "hinfnorm", "check_model", "one_minus",
+]
+
+
+def _coeffs(x, name):
+    a = np.atleast_1d(np.asarray(x, dtype=float))
+    if a.ndim != 1 or a.size == 0:
+        raise InputError(f"`{name}` must be a non-empty 1-D sequence of coefficients in powers of q^-1.")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"`{name}` contains NaN or inf; give finite coefficients.")
+    return a
+
+
+def qtf(num, den, Ts):
+    """Transfer function from coefficients in powers of ``q^-1``.
+
+    Parameters
+    ----------
+    num, den : array_like
+        Coefficients ``[b0, b1, ...]`` and ``[a0, a1, ...]`` of
+        ``B(q^-1) = b0 + b1 q^-1 + ...`` and ``A(q^-1) = a0 + a1 q^-1 + ...``.
+    Ts : float
+        Sampling time (``dt`` of the returned system), positive.
+
+    Returns
+    -------
+    control.TransferFunction
+        ``B(q^-1)/A(q^-1)`` with ``dt=Ts``.
+
+    Examples
+    --------
+    >>> G = qtf([0, 1], [1], 1)   # one-sample delay q^-1 = 1/z
+    >>> qcoeffs(G)
+    (array([0., 1.]), array([1.]))
+    """
+    b = _coeffs(num, "num")
+    a = _coeffs(den, "den")
+    if a[0] == 0:
+        raise InputError("`den` must have a nonzero leading coefficient a0 (the q^0 term); "
+                         "a system with a0 = 0 is not causal in q^-1 form.")
+    if Ts is None or not np.isfinite(Ts) or Ts <= 0:
+        raise InputError(f"`Ts` must be a positive sampling time, got {Ts!r}.")
+    n = max(b.size, a.size)
+    bz = np.concatenate([b, np.zeros(n - b.size)])
+    az = np.concatenate([a, np.zeros(n - a.size)])
+    return control.tf(bz, az, float(Ts))
+
+
+def qcoeffs(sys):
+    """Coefficients ``(num, den)`` in powers of q^-1 of a discrete SISO transfer function.
+
+    Trailing zeros are removed and ``den[0]`` is normalised to 1.
+
+    Raises
+    ------
+    InputError
+        If the system is continuous-time, not SISO or not proper (not causal).
+    """
+    sys = as_tf(sys)
+    bz = np.atleast_1d(np.asarray(sys.num[0][0], dtype=float))
+    az = np.atleast_1d(np.asarray(sys.den[0][0], dtype=float))
+    bz = np.trim_zeros(bz, "f") if np.any(bz) else np.zeros(1)
+    az = np.trim_zeros(az, "f")
+    nb, na = bz.size - 1, az.size - 1
+    if nb > na:
+        raise InputError("the transfer function is not proper (more zeros than poles): it is not causal "
+                         "and cannot be written in powers of q^-1; add delays or poles.")
+    b = np.concatenate([np.zeros(na - nb), bz]) / az[0]
+    a = az / az[0]
+    return _trim(b), _trim(a)
+
+
+def _trim(p):
+    p = np.asarray(p, dtype=float)
+    nz = np.flatnonzero(p)
+    return p[: nz[-1] + 1].copy() if nz.size else np.zeros(1)
+
+
+def as_tf(sys, Ts=None, name="system"):
+    """Return ``sys`` as a discrete SISO :class:`control.TransferFunction`.
+
+    Accepts a TransferFunction, a StateSpace, a scalar (a static gain, needs ``Ts``) or a
+    ``(num, den)`` pair of q^-1 coefficients (needs ``Ts``).
+    """
+    if isinstance(sys, control.StateSpace):
+        sys = control.ss2tf(sys)
+    if isinstance(sys, control.TransferFunction):
+        if sys.ninputs != 1 or sys.noutputs != 1:
+            raise InputError(f"`{name}` must be SISO, got {sys.noutputs}x{sys.ninputs}.")
+        if sys.dt is None or sys.dt is False or sys.dt == 0:
+            raise InputError(f"`{name}` is continuous-time; discretise it first "
+                             "(e.g. control.sample_system(sys, Ts, 'zoh')).")
+        return sys
+    if np.isscalar(sys) and np.isfinite(sys):
+        if Ts is None:
+            raise InputError(f"`{name}` is a scalar; a sampling time is needed to make it a system.")
+        return qtf([float(sys)], [1.0], Ts)
+    if isinstance(sys, (tuple, list)) and len(sys) == 2:
+        if Ts is None:
+            raise InputError(f"`{name}` given as (num, den) needs a sampling time.")
+        return qtf(sys[0], sys[1], Ts)
+    raise InputTypeError(f"`{name}` must be a discrete control.TransferFunction (see ddmrc.qtf), "
+                         f"got {type(sys).__name__}.")
+
+
+def polymul(*polys):
+    """Product of polynomials in q^-1 (coefficient arrays, ascending powers of q^-1)."""
+    out = np.ones(1)
+    for p in polys:
+        out = np.convolve(out, np.asarray(p, dtype=float))
+    return out
+
+
+def polyadd(p, q):
+    """Sum of two polynomials in q^-1."""
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
+    n = max(p.size, q.size)
+    return np.pad(p, (0, n - p.size)) + np.pad(q, (0, n - q.size))
+
+
+def _polyval_q(p, w):
+    """Evaluate the q^-1 polynomial ``p`` at ``q^-1 = e^{-jw}``."""
+    z1 = np.exp(-1j * np.asarray(w, dtype=float))
+    return np.polyval(np.asarray(p)[::-1], z1)
+
+
+def unit_root_multiplicity(p, tol=1e-9):
+    """Number of roots of the q^-1 polynomial ``p`` at q = 1 (factors ``1 - q^-1``)."""
+    p = _trim(p)
+    m = 0
+    scale = max(np.abs(p).max(), 1.0)
+    while p.size > 1 and abs(p.sum()) <= tol * scale * p.size:
+        p, _ = _deflate(p)
+        m += 1
+    return m
+
+
+def _deflate(p):
+    """Divide ``p`` by ``1 - q^-1``; returns (quotient, remainder)."""
+    # p(x) = (1 - x) c(x): c_k = sum_{i<=k} p_i
+    c = np.cumsum(p)
+    return c[:-1], c[-1]
+
+
+def remove_unit_roots(p, m):
+    """Divide the q^-1 polynomial ``p`` by ``(1 - q^-1)^m`` (exact roots at 1 assumed)."""
+    p = _trim(p)
+    for _ in range(m):
+        p, _ = _deflate(p)
+    return p
+
+
+def freqresp(sys, w):
+    """Frequency response ``H(e^{jw})`` of a discrete system at ``w`` (rad/sample).
+
+    ``sys`` may be a transfer function or a ``(num, den)`` pair of q^-1 coefficients.
+    """
+    if isinstance(sys, (tuple, list)):
+        b, a = sys
+    else:
+        b, a = qcoeffs(sys)
+    return _polyval_q(b, w) / _polyval_q(a, w)
+
+
+def is_proper(sys):
+    """True if the system is causal (proper)."""
+    try:
+        qcoeffs(sys)
+        return True
+    except InputError:
+        return False
+
+
+def is_strictly_proper(sys):
+    """True if the system has at least one sample of delay (``b0 = 0``)."""
+    b, _ = qcoeffs(sys)
+    return b[0] == 0
+
+
+def _roots_q(p):
+    """Roots in z of the q^-1 polynomial p (z^n p(z^-1) has the coefficients of p, descending)."""
+    p = _trim(p)
+    return np.roots(p) if p.size > 1 else np.zeros(0)
+
+
+def is_stable(sys, margin=0.0):
+    """True if all poles are strictly inside the circle of radius ``1 - margin``."""
+    _, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
+    r = _roots_q(a)
+    return bool(np.all(np.abs(r) < 1.0 - margin)) if r.size else True
+
+
+def characteristic_polynomial(G, K):
+    """Closed-loop characteristic polynomial ``A_G A_K + B_G B_K`` (q^-1 coefficients).
+
+    No cancellation is made, so hidden unstable modes (unstable pole-zero cancellations
+    between plant and controller) show up: its roots decide internal stability.
+    """
+    bg, ag = qcoeffs(G)
+    bk, ak = qcoeffs(K)
+    return polyadd(polymul(ag, ak), polymul(bg, bk))
+
+
+def is_stabilizing(G, K):
+    """True if ``K`` internally stabilises ``G`` in the loop of T Fig 2.2 (negative feedback)."""
+    r = _roots_q(characteristic_polynomial(G, K))
+    return bool(np.all(np.abs(r) < 1.0)) if r.size else True
+
+
+def closed_loop(G, K):
+    """Complementary sensitivity ``T = KG/(1+KG)`` and sensitivity ``S = 1/(1+KG)``.
+
+    Returned as transfer functions built from the uncancelled polynomials
+    ``T = B_G B_K / (A_G A_K + B_G B_K)``, ``S = A_G A_K / (A_G A_K + B_G B_K)``.
+    """
+    bg, ag = qcoeffs(G)
+    bk, ak = qcoeffs(K)
+    c = polyadd(polymul(ag, ak), polymul(bg, bk))
+    return qtf(polymul(bg, bk), c, G.dt), qtf(polymul(ag, ak), c, G.dt)
+
+
+def lsim(sys, u, zi=None):
+    """Response of a discrete system to ``u`` from zero initial state (``scipy.signal.lfilter``)."""
+    b, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
+    return signal.lfilter(b, a, np.asarray(u, dtype=float))
+
+
+def lsim_periodic(sys, u_period):
+    """Periodic steady-state response to the periodic input whose one period is ``u_period``.
+
+    Computed exactly in the frequency domain, ``Y_k = H(e^{j w_k}) U_k`` with
+    ``w_k = 2 pi k / Np`` (no transient).  The system may have poles on the unit circle only at
+    lines where the input has no energy (e.g. an integrator with a zero-mean input; its DC
+    output level is then set to zero).
+
+    Raises
+    ------
+    InputError
+        If the system has a pole on the unit circle at an excited line, or poles outside it.
+    """
+    b, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
+    u = np.asarray(u_period, dtype=float)
+    Np = u.size
+    U = np.fft.fft(u)
+    w = 2 * np.pi * np.arange(Np) / Np
+    A = _polyval_q(a, w)
+    B = _polyval_q(b, w)
+    r = _roots_q(a)
+    if r.size and np.any(np.abs(r) > 1 + 1e-9):
+        raise InputError("the system is unstable: a periodic steady state does not exist.")
+    scale = np.abs(U).max() if np.any(U) else 1.0
+    small = np.abs(A) < 1e-9
+    if np.any(small & (np.abs(U) > 1e-9 * scale * Np)):
+        raise InputError("the system has a pole on the unit circle at a frequency the input excites "
+                         "(e.g. an integrator and a nonzero-mean input): no periodic steady state exists; "
+                         "remove the mean of the input or simulate in the time domain.")
+    H = np.where(small, 0.0, B / np.where(small, 1.0, A))
+    return np.real(np.fft.ifft(H * U))
+
+
+def freq_grid(Ts=1.0, n=2000, wmin=None, wmax=None):
+    """Logarithmic frequency grid in rad/s up to the Nyquist frequency ``pi/Ts``."""
+    wmax = np.pi / Ts if wmax is None else wmax
+    wmin = wmax * 1e-3 if wmin is None else wmin
+    return np.logspace(np.log10(wmin), np.log10(wmax), n)
+
+
+def dft_frequencies(Np, half=True):
+    """DFT frequencies ``w_k = 2 pi k / Np`` (rad/sample), ``k = 0..floor((Np-1)/2)`` if ``half``."""
+    k = np.arange((Np - 1) // 2 + 1 if half else Np)
+    return 2 * np.pi * k / Np
+
+
+def h2norm2(num, den, n=1 << 16):
+    """Squared H2 norm ``(1/2pi) int |H(e^{jw})|^2 dw`` of a stable discrete system.
+
+    Evaluated with the rectangle rule on ``n`` equally spaced frequencies, which for a stable
+    rational function is exact up to the aliasing of its impulse response
+    (error of order ``|pole|^n``).
+    """
+    w = 2 * np.pi * np.arange(n) / n
+    h = _polyval_q(num, w) / _polyval_q(den, w)
+    return float(np.mean(np.abs(h) ** 2))
+
+
+def hinfnorm(sys, n=1 << 14):
+    """H-infinity norm on a dense uniform grid of ``n`` frequencies in [0, pi].
+
+    Returns ``(norm, w_peak)`` with ``w_peak`` in rad/sample.  The grid is refined around the
+    peak by a golden-section search.
+    """
+    from scipy.optimize import minimize_scalar
+
+    b, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
+    w = np.linspace(0, np.pi, n)
+    mag = np.abs(_polyval_q(b, w) / _polyval_q(a, w))
+    i = int(np.argmax(mag))
+    lo, hi = w[max(i - 1, 0)], w[min(i + 1, n - 1)]
+    if hi > lo:
+        res = minimize_scalar(lambda x: -abs(_polyval_q(b, x) / _polyval_q(a, x)), bounds=(lo, hi),
+                              method="bounded", options={"xatol": 1e-12})
+        if -res.fun > mag[i]:
+            return float(-res.fun), float(res.x)
+    return float(mag[i]), float(w[i])
+
+
+def check_model(M, Ts, name="M"):
+    """Validate a reference model and return its q^-1 coefficients ``(num, den)``.
+
+    Raises
+    ------
+    InputError
+        If ``M`` is not proper, not stable, or sampled with another ``Ts`` than the data.
+    """
+    M = as_tf(M, Ts, name)
+    if not is_proper(M):
+        raise InputError(f"`{name}` is not proper (not causal): give a reference model with at least as many "
+                         "poles as zeros.")
+    b, a = qcoeffs(M)
+    if not is_stable((b, a)):
+        raise InputError(f"`{name}` is not stable (poles {np.round(_roots_q(a), 4).tolist()}): a reference model "
+                         "must be stable; move its poles inside the unit circle.")
+    dt = M.dt
+    if Ts is not None and dt is not True and abs(float(dt) - float(Ts)) > 1e-9 * float(Ts):
+        raise InputError(f"`{name}` has dt={dt} but the data have Ts={Ts}; build it with the data's "
+                         "sampling time (e.g. ddmrc.qtf(num, den, Ts)).")
+    return b, a
+
+
+def one_minus(num, den):
+    """Coefficients of ``1 - num/den`` as ``(den - num, den)``."""
+    return _trim(polyadd(den, -np.asarray(num, dtype=float))), np.asarray(den, dtype=float)
