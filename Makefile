@@ -1,0 +1,91 @@
+# ddmrc: build the book and run the tests in a project-local virtual environment.
+#
+#   make venv    create .venv (python3.11) and install environment.txt + ddmrc (editable)
+#   make book    execute every notebook and build the book into _build/html (warnings are errors)
+#   make test    unit tests (tests/) and nbval on every notebook (notebooks/*.ipynb)
+#   make clean   remove build and test artefacts (keeps .venv; `make distclean` removes it too)
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(CURDIR)/$(VENV)/bin
+# The stamp lives inside the venv, so deleting .venv also forgets that it was installed.
+STAMP  := $(VENV)/.ddmrc-installed.stamp
+
+# Every recipe sees the venv first on PATH, so `python`, `jupyter` and the Jupyter kernel named
+# "python3" (the kernelspec our notebooks carry) all resolve to .venv/bin/python. Jupyter looks
+# for kernelspecs in the environment before the user's ~/.local/share/jupyter.
+export PATH := $(BIN):$(PATH)
+export VIRTUAL_ENV := $(CURDIR)/$(VENV)
+export JUPYTER_PREFER_ENV_PATH := 1
+export PIP_DISABLE_PIP_VERSION_CHECK := 1
+# Headless matplotlib for plain Python (unit tests, scripts). Notebook kernels must keep
+# ipykernel's inline backend, otherwise figures are not captured into the book: ipykernel only
+# installs it when MPLBACKEND is unset, so notebook commands run with MPLBACKEND removed.
+export MPLBACKEND := Agg
+NB_ENV := env -u MPLBACKEND
+
+# Notebook cells may run Monte Carlo studies: allow 30 min per cell (the book uses the same limit).
+NB_CELL_TIMEOUT := 1800
+
+BOOK_TOC   ?= book/_toc.yml
+BOOK_FLAGS := --path-output . --config book/_config.yml --toc $(BOOK_TOC) -W --keep-going --all
+
+.PHONY: help venv book test unit nbval lint doctest clean distclean
+
+help:
+	@echo "make venv | book | test | unit | nbval | lint | doctest | clean | distclean"
+
+venv: $(STAMP)
+
+$(STAMP): environment.txt pyproject.toml
+	@if [ ! -x "$(BIN)/python" ]; then \
+	    echo "Creating $(VENV) with $(PYTHON)"; \
+	    $(PYTHON) -m venv $(VENV); \
+	fi
+	$(BIN)/python -m pip install -r environment.txt
+	$(BIN)/python -m pip install -e .
+	touch $@
+
+# Build from the repository root so that toc paths need no "../". --all re-reads every page:
+# with an incremental build, warnings of unchanged pages would not be re-emitted and -W would
+# pass on a stale environment.
+book: venv
+	$(NB_ENV) $(BIN)/jupyter-book build . $(BOOK_FLAGS)
+
+# Unit tests and notebooks are two pytest runs (different options, separate summaries); both
+# always run and `make test` fails if either fails.
+test: venv
+	@status=0; \
+	$(MAKE) --no-print-directory unit || status=1; \
+	$(MAKE) --no-print-directory nbval || status=1; \
+	if [ $$status -ne 0 ]; then echo "make test: FAILED (see above)"; fi; \
+	exit $$status
+
+unit: venv
+	$(BIN)/pytest tests
+
+# --nbval-lax: every cell must run without error; outputs are compared only for cells marked
+# "# NBVAL_CHECK_OUTPUT". --nbval-current-env: run the kernel with this venv's python whatever
+# kernelspec the notebook names.
+nbval: venv
+	$(NB_ENV) $(BIN)/pytest --nbval-lax --nbval-current-env \
+	    --nbval-cell-timeout=$(NB_CELL_TIMEOUT) notebooks
+
+lint: venv
+	$(BIN)/ruff check .
+
+# Run the Examples sections of the docstrings (not part of `make test`).
+doctest: venv
+	$(BIN)/pytest --doctest-modules ddmrc
+
+clean:
+	rm -rf _build .pytest_cache .hypothesis .jupyter_cache .ruff_cache *.egg-info
+	find . -path ./$(VENV) -prune -o \( -name __pycache__ -o -name .ipynb_checkpoints \) \
+	    -type d -print -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

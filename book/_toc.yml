@@ -1,0 +1,16 @@
+# Table of contents (Jupyter Book 1.x, sphinx-external-toc). Paths are relative to the
+# repository root (the book is built from there), without file extensions.
+#
+# The root page is the Introduction: it heads the navigation bar (html.home_page_in_navbar).
+# A toc may not list the root again, so the "Introduction" part is the root itself.
+format: jb-book
+root: book/intro
+parts:
+  - caption: "Chapter 3: Tuning with guaranteed stability"
+    chapters:
+      - file: book/ch03
+        sections:
+          - file: notebooks/ch03_delay
+  - caption: Reference
+    chapters:
+      - file: book/api
