@@ -3,7 +3,8 @@
 #   make venv    create .venv (python3.11) and install environment.txt + ddmrc (editable)
 #   make book    execute every notebook and build the book into _build/html (warnings are errors)
 #   make test    unit tests (tests/) and nbval on every notebook (notebooks/*.ipynb)
-#   make clean   remove build and test artefacts (keeps .venv; `make distclean` removes it too)
+#   make clean   remove build and test artefacts (keeps .venv and the simulation caches;
+#                `make distclean` removes those too)
 
 SHELL := /bin/bash
 .SHELLFLAGS := -eu -o pipefail -c
@@ -87,5 +88,7 @@ clean:
 	find . -path ./$(VENV) -prune -o \( -name __pycache__ -o -name .ipynb_checkpoints \) \
 	    -type d -print -exec rm -rf {} +
 
+# Also drops the joblib caches of Monte Carlo simulations (.ddmrc_cache, wherever a notebook ran).
 distclean: clean
+	find . -path ./$(VENV) -prune -o -name .ddmrc_cache -type d -print -exec rm -rf {} +
 	rm -rf $(VENV)

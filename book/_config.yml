@@ -20,6 +20,7 @@ exclude_patterns:
   - .ruff_cache
   - "*.egg-info"
   - "**.ipynb_checkpoints"
+  - "**/.ddmrc_cache"
   - ddmrc
   - tests
   - benchmarks
