@@ -288,7 +288,10 @@ def _solve_lmi(prob, experiment, structure, Ms, delta_N, solver):
     cons = [(Z + Z.T) / 2 >> 0]
     p = cp.Problem(cp.Minimize(cp.sum_squares(prob.A @ rho - prob.b)), cons)
     try:
-        p.solve(solver=solver or "CLARABEL")
+        solver = solver or "CLARABEL"
+        # Clarabel's chordal decomposition of the dense LMI fails numerically: solve it whole
+        opts = {"chordal_decomposition_enable": False} if solver == "CLARABEL" else {}
+        p.solve(solver=solver, **opts)
     except cp.error.SolverError as e:
         raise SolverError(f"the SDP solver failed on the circulant LMI (3.26): {e}") from e
     if p.status in ("infeasible", "infeasible_inaccurate"):

@@ -54,7 +54,7 @@ def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=N
         par = Parallel(n_jobs=n_jobs, backend=backend, return_as="generator")
         it = par(delayed(fn)(s, *args, **kwargs) for s in seeds)
     if progress:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm
         it = tqdm(it, total=int(n_runs), desc=desc, leave=True)
     return list(it)
 

@@ -103,7 +103,8 @@ def _nullspace_param(problem):
 def _qr_ls(A, b):
     Q, R = sla.qr(A, mode="economic", check_finite=False)
     d = np.abs(np.diag(R))
-    if d.size == 0 or d.min() <= 1e-12 * max(d.max(), 1e-300) * max(A.shape):
+    scale = max(d.max() if d.size else 0.0, np.linalg.norm(b), 1e-300)
+    if d.size == 0 or d.min() <= 1e-10 * scale:
         raise InputError(
             "the criterion matrix is rank deficient: the data do not determine all controller parameters. "
             "Increase `l1` (more correlation lags than parameters are needed), use a richer excitation, "

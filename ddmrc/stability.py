@@ -26,16 +26,22 @@ __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constrain
            "default_lines"]
 
 
-def default_lines(X, n_int_excluded=False):
-    """Default constraint lines ``k = 0..floor((Np-1)/2)`` where the input DFT ``X`` is nonzero.
+def default_lines(X, n_int_excluded=False, min_excitation=0.1):
+    """Default constraint lines: the well-excited lines among ``k = 0..floor((Np-1)/2)``.
 
-    T (3.16) uses all these lines.  With ``n_int_excluded`` the DC line is left out (the closed-loop
-    error (3.19) has ``K(rho)`` unbounded at DC when the structure has an integrator).
+    T (3.16) lists every line ``k = 0..floor((Np-1)/2)``.  ddmrc keeps those where the input
+    spectrum ``|X_k|^2`` is at least ``min_excitation`` times its median.  For a PRBS this drops
+    the DC line only: there ``|R_0|^2`` is ``Np + 1`` times smaller than at the other lines, so the
+    estimate ``Delta-hat(1) = E_0 / R_0`` is about ``Np`` times noisier and a constraint at DC mostly
+    constrains noise.  Pass ``frequencies`` explicitly to include it.  With ``n_int_excluded`` the
+    DC line is always left out (the closed-loop error (3.19) has ``K(rho)`` unbounded at DC when
+    the structure has an integrator).
     """
     Np = X.size
     k = np.arange((Np - 1) // 2 + 1)
-    mag = np.abs(X[k])
-    k = k[mag > 1e-8 * mag.max()]
+    p = np.abs(X[k]) ** 2
+    ref = np.median(p[1:]) if k.size > 1 else p.max()
+    k = k[(p >= min_excitation * ref) & (p > 1e-16 * p.max())]
     if n_int_excluded:
         k = k[k > 0]
     return k
@@ -65,9 +71,9 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
         For open-loop data the model of Lemma 3.1 (default: required, pass ``M``).  For closed-loop
         data, ``None`` uses (3.19); a given ``Ms`` uses ``Ms u2 - K(1 - Ms) y`` against ``u2``.
     frequencies : array_like, optional
-        Constraint frequencies in rad/sample, on the DFT grid ``2 pi k / Np``.  Default: every
-        line ``k = 0..floor((Np-1)/2)`` that the input excites (T (3.16)); the DC line is left out
-        for (3.19) with an integral structure.
+        Constraint frequencies in rad/sample, on the DFT grid ``2 pi k / Np``.  Default: the
+        well-excited lines among ``k = 0..floor((Np-1)/2)`` (see :func:`default_lines`; for a PRBS
+        every line but DC).
 
     Returns
     -------
