@@ -98,7 +98,9 @@ class Structure:
         w = np.atleast_1d(np.asarray(w, dtype=float))
         with np.errstate(divide="ignore", invalid="ignore"):
             d = _polyval_q(self._full_den(), w)
-            return self._num_resp(w) / d
+            out = self._num_resp(w)
+            out /= d                                # in place: the array can be n_params x n_freq large
+            return out
 
     def _num_resp(self, w):
         if self.is_fir:
@@ -147,7 +149,9 @@ class Structure:
         w = np.atleast_1d(np.asarray(w, dtype=float))
         fred = self._reduce_filter(fnum, name)
         scal = _polyval_q(fred, w) / (_polyval_q(fden, w) * _polyval_q(self.den, w))
-        return self._num_resp(w) * scal
+        out = self._num_resp(w)
+        out *= scal
+        return out
 
     def filter(self, x, fnum=(1.0,), fden=(1.0,), name="the filter"):
         """Time-domain signals ``beta_i F x`` from zero initial conditions, shape ``(n_params, N)``."""
