@@ -104,8 +104,11 @@ def _periodic_problem(exp, mn, md, structure, lags, L, F):
     if structure.is_fir:
         base = Lw * oneM * Y
         f0 = np.real(np.fft.ifft(cR * base)) / Np
-        i = np.arange(structure.n_params) + structure._fir_delay
-        A = f0[(lags[:, None] - i[None, :]) % Np]
+        # A[l, i] = f0[(lags[l] - delay - i) mod Np]: a Toeplitz matrix of one sequence e, built as a
+        # strided view (lags are consecutive) and copied once
+        n = structure.n_params
+        e = f0[(lags[0] - structure._fir_delay - (n - 1) + np.arange(lags.size + n - 1)) % Np]
+        A = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(e, n)[:, ::-1])
     else:
         P = structure.freqresp_times(w, onum, oden, name="1 - M")
         f = np.real(np.fft.ifft(cR * (Lw * Y) * P, axis=1)) / Np

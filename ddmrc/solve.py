@@ -9,13 +9,17 @@ Every estimator reduces its data to
   T (3.10), (3.16)).
 
 :func:`solve_problem` finds the global optimum.  Unconstrained problems are solved in closed
-form (QR).  Constrained problems are solved by an exact active-set (cutting-plane) scheme: in
-the coordinates ``z = R (rho - rho_ls)`` the criterion is ``||z||^2 + const``; the SOCP is solved
-through cvxpy with Clarabel on a working set of frequencies, the most violated frequencies are
-added, and the loop ends when the solution satisfies the constraints at *every* frequency.  The
-optimum of a relaxation that is feasible for the full problem is the optimum of the full
-problem, so the result is the true optimum, at a fraction of the cost of the full SOCP when few
-constraints are active.  ``method="direct"`` solves the full SOCP in one cvxpy call instead.
+form: Cholesky factor ``R`` of ``A^T A`` and the corrected semi-normal equations (Householder QR
+when ``A`` is ill-conditioned).  Constrained problems are solved by an exact active-set
+(cutting-plane) scheme: in the coordinates ``z = R (rho - rho_ls)`` the criterion is
+``||z||^2 + const``; the SOCP is solved through cvxpy with Clarabel on a working set ``W`` of
+frequencies, the most violated frequencies are added, and the loop ends when the solution
+satisfies the constraints at *every* frequency.  The optimum of a relaxation that is feasible for
+the full problem is the optimum of the full problem, so the result is the true optimum, at a
+fraction of the cost of the full SOCP when few constraints are active.  Each working-set SOCP is
+solved in the span of its constraint rows (``2 |W|`` variables instead of ``n_params``; the
+minimum-norm solution lies there, so this is exact).  ``method="direct"`` solves the full SOCP in
+one cvxpy call instead.
 This module knows nothing about control.
 """
 
@@ -24,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 
 from .exceptions import InfeasibleError, InputError, SolverError
 
@@ -75,7 +80,11 @@ class StabilityConstraint:
 
 @dataclass
 class SolveOutcome:
-    """What :func:`solve_problem` returns."""
+    """What :func:`solve_problem` returns.
+
+    ``working_set`` holds the constraint indices of the last SOCP (sorted) and ``multipliers`` their
+    cone multipliers, when the solver reports them (zero up to solver accuracy where inactive).
+    """
 
     rho: np.ndarray
     status: str
@@ -84,13 +93,13 @@ class SolveOutcome:
     iterations: int = 0
     working_set: np.ndarray = None
     solve_time: float = 0.0
+    multipliers: np.ndarray = None
 
 
 def _nullspace_param(problem):
-    """rho = rho_p + N zeta for the equality constraints (or identity)."""
-    n = problem.A.shape[1]
+    """rho = rho_p + N zeta for the equality constraints (``(None, None)`` without them)."""
     if problem.A_eq is None:
-        return np.zeros(n), np.eye(n)
+        return None, None
     Aeq = np.atleast_2d(np.asarray(problem.A_eq, dtype=float))
     beq = np.atleast_1d(np.asarray(problem.b_eq, dtype=float))
     rho_p, *_ = np.linalg.lstsq(Aeq, beq, rcond=None)
@@ -100,23 +109,80 @@ def _nullspace_param(problem):
     return rho_p, N
 
 
-def _qr_ls(A, b):
-    Q, R = sla.qr(A, mode="economic", check_finite=False)
+_RANK_MSG = ("the criterion matrix is rank deficient: the data do not determine all controller parameters. "
+             "Increase `l1` (more correlation lags than parameters are needed), use a richer excitation, "
+             "or reduce the number of parameters.")
+
+
+def _rank_check(R, b):
     d = np.abs(np.diag(R))
     scale = max(d.max() if d.size else 0.0, np.linalg.norm(b), 1e-300)
     if d.size == 0 or d.min() <= 1e-10 * scale:
+        raise InputError(_RANK_MSG)
+
+
+def _qr_ls(A, b):
+    """Least squares by one Householder QR of ``[A b]`` (R only, Q never formed).
+
+    Returns ``(x, R, res0)``: the minimiser of ``||A x - b||``, the triangular factor ``R`` of ``A``
+    and the residual ``||A x - b||^2``, so that ``||A x - b||^2 = ||R (x - x_ls)||^2 + res0``.
+    """
+    m, n = A.shape
+    # numpy's QR (LAPACK geqrf with the optimal block size) on the augmented matrix: its last column
+    # carries Q^T b and the residual norm, so Q is not needed.
+    Rb = np.linalg.qr(np.column_stack([A, b]), mode="r")
+    R = np.ascontiguousarray(Rb[:n, :n])            # upper triangular already
+    _rank_check(R, b)
+    x = sla.solve_triangular(R, Rb[:n, n], check_finite=False)
+    res0 = float(Rb[n, n] ** 2) if m > n else 0.0
+    return x, R, res0
+
+
+def _ls_factor(A, b, rcond_min=1e-6):
+    """Least-squares solution and triangular factor: ``(x_ls, R, res0)`` with ``R^T R = A^T A`` and
+    ``||A x - b||^2 = ||R (x - x_ls)||^2 + res0``.
+
+    Well-conditioned problems (the usual case) use the Cholesky factor of ``A^T A`` (one matrix
+    product, BLAS 3) and the corrected semi-normal equations (two refinement steps with ``A``
+    itself), which give the least-squares solution to the accuracy of a QR solution when
+    ``cond(A) <= 1/rcond_min``; ``R`` represents the quadratic form to ``eps ||A||^2``, as a Householder
+    ``R`` does.  Worse-conditioned problems fall back to Householder QR of ``[A b]``.  (At the
+    FAMMDD scale, A of 2048 x 1500, LAPACK's Householder QR through threaded OpenBLAS took 0.2 s to
+    over 10 s on a 2-core machine shared with other jobs, the product and Cholesky 0.1-0.5 s.)
+    """
+    m, n = A.shape
+    if m < n:
         raise InputError(
-            "the criterion matrix is rank deficient: the data do not determine all controller parameters. "
-            "Increase `l1` (more correlation lags than parameters are needed), use a richer excitation, "
-            "or reduce the number of parameters.")
-    qb = Q.T @ b
-    x = sla.solve_triangular(R, qb, check_finite=False)
-    res0 = float(b @ b - qb @ qb)
-    return x, R, max(res0, 0.0)
+            f"the criterion has {m} equations for {n} parameters: the data do not determine all controller "
+            "parameters. Increase `l1` (more correlation lags than parameters are needed) or reduce the number "
+            "of parameters.")
+    R, info = lapack.dpotrf(A.T @ A, lower=0, clean=1)
+    if info != 0 or lapack.dtrcon(R, norm="1", uplo="U")[0] < rcond_min:
+        return _qr_ls(A, b)
+    _rank_check(R, b)
+
+    def normal_solve(rhs):
+        y = sla.solve_triangular(R, rhs, trans="T", check_finite=False)
+        return sla.solve_triangular(R, y, check_finite=False)
+
+    x = normal_solve(A.T @ b)
+    for _ in range(2):                              # corrected semi-normal equations
+        r = b - A @ x
+        x = x + normal_solve(A.T @ r)
+    r = b - A @ x
+    return x, R, float(r @ r)
+
+
+# Tighter than Clarabel's defaults (1e-8): the active-set problems are small, and the tighter gap
+# puts the active constraints within ~1e-9 of their bound, so that they are recognised as active.
+_OPTS = {"CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8}}
 
 
 def _socp_z(g, H, bound, n, solver):
-    """min ||z||^2 s.t. |g_k - H_k z| <= bound_k, complex g, H; returns (z, status)."""
+    """min ||z||^2 s.t. |g_k - H_k z| <= bound_k, complex g, H.
+
+    Returns ``(z, status, lam)`` with ``lam`` the multipliers of the cones (None if unavailable).
+    """
     import cvxpy as cp
 
     z = cp.Variable(n)
@@ -125,11 +191,36 @@ def _socp_z(g, H, bound, n, solver):
     cons = [cp.SOC(bound, cp.vstack([re, im]), axis=0)]
     prob = cp.Problem(cp.Minimize(cp.sum_squares(z)), cons)
     try:
-        prob.solve(solver=solver)
+        prob.solve(solver=solver, **_OPTS.get(solver, {}))
     except cp.error.SolverError as e:
         raise SolverError(f"the conic solver {solver} failed on the stability-constrained problem ({e}). "
                           "Try another solver (solver='SCS' or 'ECOS'), or rescale the data.") from e
-    return z.value, prob.status
+    lam = None
+    try:
+        dv = cons[0].dual_value
+        lam = np.abs(np.asarray(dv[0], dtype=float).ravel())
+        if lam.size != g.size:
+            lam = None
+    except (TypeError, IndexError, ValueError):
+        pass
+    return z.value, prob.status, lam
+
+
+def _socp_range(g, H, bound, n, solver):
+    """:func:`_socp_z` solved in the row space of ``H`` (exact, fewer variables when ``2 |W| < n``).
+
+    The minimum-norm solution lies in the span of the rows of ``[Re H; Im H]``: with the thin QR
+    ``[Re H; Im H]^T = Q T`` and ``z = Q u`` the problem becomes ``min ||u||^2`` s.t.
+    ``|g_k - (T^T u)_k| <= bound_k``, with ``2 |W|`` variables instead of ``n`` (a component of ``z``
+    orthogonal to the rows changes no constraint and only increases ``||z||``).
+    """
+    w = g.size
+    if 2 * w >= n:
+        return _socp_z(g, H, bound, n, solver)
+    Q, T = np.linalg.qr(np.vstack([H.real, H.imag]).T)          # n x 2w, 2w x 2w
+    Hu = T.T[:w] + 1j * T.T[w:]
+    u, status, lam = _socp_z(g, Hu, bound, 2 * w, solver)
+    return (None if u is None else Q @ u), status, lam
 
 
 def solve_problem(problem, constraint=None, *, method="active-set", solver=None, tol=1e-6,
@@ -166,13 +257,17 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
     """
     t0 = time.perf_counter()
     solver = solver or "CLARABEL"
+    if method not in ("active-set", "direct"):
+        raise InputError(f"`method` must be 'active-set' or 'direct', got {method!r}.")
     A = np.asarray(problem.A, dtype=float)
     b = np.asarray(problem.b, dtype=float)
     rho_p, Nsp = _nullspace_param(problem)
-    Az = A @ Nsp
-    bz = b - A @ rho_p
-    x_ls, R, res0 = _qr_ls(Az, bz)
-    rho_ls = rho_p + Nsp @ x_ls
+    if Nsp is None:                               # no equalities: rho = x
+        Az, bz = A, b
+    else:
+        Az, bz = A @ Nsp, b - A @ rho_p
+    x_ls, R, res0 = _ls_factor(Az, bz)
+    rho_ls = x_ls if Nsp is None else rho_p + Nsp @ x_ls
     if constraint is None:
         return SolveOutcome(rho_ls, "optimal", problem.criterion(rho_ls), None, 0, None,
                             time.perf_counter() - t0)
@@ -180,7 +275,7 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
     c = np.asarray(constraint.c, dtype=complex)
     D = np.asarray(constraint.D, dtype=complex)
     bound = np.broadcast_to(np.asarray(constraint.bound, dtype=float), c.shape).copy()
-    Dz = D @ Nsp
+    Dz = D if Nsp is None else D @ Nsp
     g_all = c - D @ rho_ls                     # Delta-hat at the LS solution
     n = Az.shape[1]
 
@@ -188,14 +283,20 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
         v = g_all - (Dz @ sla.solve_triangular(R, z, check_finite=False) if z is not None else 0)
         return np.abs(v) - bound
 
+    def rows(k):
+        """Rows ``D_k R^-1`` of the constraint matrix in z coordinates."""
+        return sla.solve_triangular(R, Dz[k].T, trans="T", check_finite=False).T
+
+    lam = None
     if method == "direct":
-        Hz = sla.solve_triangular(R, Dz.T, trans="T", check_finite=False).T
-        z, status = _socp_z(g_all, Hz, bound, n, solver)
-        it, W = 1, np.arange(c.size)
-    elif method == "active-set":
+        W = np.arange(c.size)
+        z, status, lam = _socp_z(g_all, rows(W), bound, n, solver)
+        it = 1
+    else:
         z = np.zeros(n)
         v = viol(None)
         W = np.zeros(0, dtype=int)
+        HW = np.zeros((0, n), dtype=complex)
         it = 0
         status = "optimal"
         while True:
@@ -215,16 +316,17 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
                 raise SolverError("the active-set scheme stalled: the conic solver returned a point that "
                                   "violates constraints already in its working set; try method='direct' "
                                   "or a looser `tol`.")
-            W = np.union1d(W, new)
-            Hz = sla.solve_triangular(R, Dz[W].T, trans="T", check_finite=False).T
-            z, status = _socp_z(g_all[W], Hz, bound[W], n, solver)
+            W = np.concatenate([W, new])          # rows of H are computed once per frequency
+            HW = np.vstack([HW, rows(new)])
+            z, status, lam = _socp_range(g_all[W], HW, bound[W], n, solver)
             if status in ("infeasible", "infeasible_inaccurate"):
                 break
             if z is None:
                 break
             v = viol(z)
-    else:
-        raise InputError(f"`method` must be 'active-set' or 'direct', got {method!r}.")
+        order = np.argsort(W)
+        W = W[order]
+        lam = None if lam is None else lam[order]
 
     if status in ("infeasible", "infeasible_inaccurate"):
         raise InfeasibleError(
@@ -236,11 +338,11 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
         raise SolverError(f"the conic solver {solver} returned status {status!r} on the stability-constrained "
                           "problem; try solver='SCS', method='direct', or rescale the data.")
     x = x_ls + sla.solve_triangular(R, z, check_finite=False)
-    rho = rho_p + Nsp @ x
+    rho = x if Nsp is None else rho_p + Nsp @ x
     v = np.abs(c - D @ rho) - bound
     if np.max(v) > 10 * tol * bound.max():
         raise SolverError(f"the solver's answer violates the stability constraints by {np.max(v):.3g}; "
                           "try a tighter solver tolerance or method='direct'.")
     active = v > -tol * bound
     status = "optimal" if not active.any() else "optimal (constraints active)"
-    return SolveOutcome(rho, status, problem.criterion(rho), active, it, W, time.perf_counter() - t0)
+    return SolveOutcome(rho, status, problem.criterion(rho), active, it, W, time.perf_counter() - t0, lam)
