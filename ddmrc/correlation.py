@@ -28,7 +28,7 @@ from .data import Experiment
 from .exceptions import InputError, InputTypeError
 from .results import TuningResult
 from .solve import LinearProblem, solve_problem
-from .stability import stability_constraint, circulant_lmi
+from .stability import stability_constraint, solve_circulant_lmi
 from .structures import Structure
 from .systems import check_model, one_minus, _polyval_q, as_tf, qcoeffs
 from .signals import windowed_spectrum
@@ -168,7 +168,7 @@ def correlation_problem(experiment, M, structure, *, l1, F=None, instruments="tw
 
 
 def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instruments="two-sided", solver=None,
-        L="exact", frequencies=None, l2=None, scheme=None, form="dft", method="active-set"):
+        L="exact", frequencies=None, l2=None, scheme=None, form="dft", method="active-set", solver_options=None):
     """Correlation-based tuning with optional stability constraints (T §2.4, §3.2-3.3).
 
     Parameters
@@ -211,6 +211,8 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
         (Theorem 3.5; open-loop periodic data, small problems only).
     method : {"active-set", "direct"}
         Constrained solver strategy (see :func:`ddmrc.solve.solve_problem`).
+    solver_options : dict, optional
+        Options for the LMI solver (``form="lmi"``), e.g. ``{"eps_abs": 1e-9}`` for SCS.
 
     Returns
     -------
@@ -258,7 +260,8 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
     con = stability_constraint(experiment, structure, delta_N=delta_N, Ms=ms, frequencies=frequencies, l2=l2)
     t1 = time.perf_counter()
     if delta_N is not None and form == "lmi":
-        out = _solve_lmi(prob, experiment, structure, ms, delta_N, solver)
+        out = solve_circulant_lmi(prob, experiment, structure, Ms=ms, delta_N=delta_N, solver=solver,
+                                  solver_options=solver_options)
     else:
         out = solve_problem(prob, con if delta_N is not None else None, method=method, solver=solver)
     t2 = time.perf_counter()
@@ -274,32 +277,3 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
         timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
         info={"lags": lags, "L": lname, "iterations": out.iterations, "working_set": out.working_set,
               "constraint": con.description, "problem": prob, "form": form})
-
-
-def _solve_lmi(prob, experiment, structure, Ms, delta_N, solver):
-    """The constrained problem with the circulant LMI (3.26) instead of the DFT cones."""
-    import cvxpy as cp
-    from .solve import SolveOutcome
-    from .exceptions import InfeasibleError, SolverError
-
-    t0 = time.perf_counter()
-    Crr, C0, Cc = circulant_lmi(experiment, structure, Ms=Ms)
-    Np = Crr.shape[0]
-    rho = cp.Variable(structure.n_params)
-    Ce = C0 - sum(rho[i] * Cc[i] for i in range(structure.n_params))
-    Z = cp.bmat([[delta_N ** 2 * (Crr @ Crr), Ce], [Ce.T, np.eye(Np)]])
-    cons = [(Z + Z.T) / 2 >> 0]
-    p = cp.Problem(cp.Minimize(cp.sum_squares(prob.A @ rho - prob.b)), cons)
-    try:
-        solver = solver or "CLARABEL"
-        # Clarabel's chordal decomposition of the dense LMI fails numerically: solve it whole
-        opts = {"chordal_decomposition_enable": False} if solver == "CLARABEL" else {}
-        p.solve(solver=solver, **opts)
-    except cp.error.SolverError as e:
-        raise SolverError(f"the SDP solver failed on the circulant LMI (3.26): {e}") from e
-    if p.status in ("infeasible", "infeasible_inaccurate"):
-        raise InfeasibleError("no controller satisfies the circulant LMI (3.26); reconsider the reference model.")
-    if rho.value is None:
-        raise SolverError(f"the SDP solver returned status {p.status!r} on the circulant LMI (3.26).")
-    r = np.asarray(rho.value, dtype=float)
-    return SolveOutcome(r, "optimal", prob.criterion(r), None, 1, None, time.perf_counter() - t0)

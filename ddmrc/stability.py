@@ -20,9 +20,10 @@ import numpy as np
 from .exceptions import InputError
 from .signals import windowed_spectrum
 from .solve import StabilityConstraint
-from .systems import check_model, one_minus, _polyval_q, lsim
+from .systems import check_model, one_minus, _polyval_q, lsim, unit_root_multiplicity
 
 __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
+           "solve_circulant_lmi", "lmi_memory_bytes",
            "default_lines"]
 
 
@@ -30,7 +31,8 @@ def default_lines(X, n_int_excluded=False, min_excitation=0.1):
     """Default constraint lines: the well-excited lines among ``k = 0..floor((Np-1)/2)``.
 
     T (3.16) lists every line ``k = 0..floor((Np-1)/2)``.  ddmrc keeps those where the input
-    spectrum ``|X_k|^2`` is at least ``min_excitation`` times its median.  For a PRBS this drops
+    spectrum ``|X_k|^2`` is at least ``min_excitation`` times its median over the excited lines
+    ``k >= 1`` (so that a multisine on a few lines keeps only its strong lines).  For a PRBS this drops
     the DC line only: there ``|R_0|^2`` is ``Np + 1`` times smaller than at the other lines, so the
     estimate ``Delta-hat(1) = E_0 / R_0`` is about ``Np`` times noisier and a constraint at DC mostly
     constrains noise.  Pass ``frequencies`` explicitly to include it.  With ``n_int_excluded`` the
@@ -40,11 +42,19 @@ def default_lines(X, n_int_excluded=False, min_excitation=0.1):
     Np = X.size
     k = np.arange((Np - 1) // 2 + 1)
     p = np.abs(X[k]) ** 2
-    ref = np.median(p[1:]) if k.size > 1 else p.max()
+    excited = p[1:][p[1:] > 1e-16 * p.max()]       # the median over the lines the input excites at all
+    ref = np.median(excited) if excited.size else p.max()
     k = k[(p >= min_excitation * ref) & (p > 1e-16 * p.max())]
     if n_int_excluded:
         k = k[k > 0]
     return k
+
+
+def _dc_fixed(structure, onum):
+    """True when ``Delta(1) = Ms(1) = 1`` whatever ``rho``: ``1 - Ms`` has more zeros at 1 than ``K`` has
+    integrators, so ``K(rho)(1 - Ms)`` vanishes at DC.  A constraint there can never hold for
+    ``delta_N < 1`` (T §3.6.1) and says nothing about ``rho``; the default frequency sets leave it out."""
+    return unit_root_multiplicity(onum) > structure.n_int
 
 
 def _lines_from(frequencies, Np):
@@ -73,7 +83,8 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
     frequencies : array_like, optional
         Constraint frequencies in rad/sample, on the DFT grid ``2 pi k / Np``.  Default: the
         well-excited lines among ``k = 0..floor((Np-1)/2)`` (see :func:`default_lines`; for a PRBS
-        every line but DC).
+        every line but DC).  DC is also left out when ``Ms(1) = 1`` and the structure has no
+        integrator: there ``Delta(1) = 1`` for every ``rho`` (T §3.6.1).
 
     Returns
     -------
@@ -87,8 +98,13 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
     if not exp.closed_loop and Ms is None:
         raise InputError("open-loop data need `Ms` (Lemma 3.1 uses Ms = M).")
     X = F["U2"] if (exp.closed_loop and use_ms) else R
+    if use_ms:
+        msn, msd = check_model(Ms, exp.Ts, "Ms")
+        onum, oden = one_minus(msn, msd)
     if frequencies is None:
         k = default_lines(X, n_int_excluded=(not use_ms and structure.n_int > 0))
+        if use_ms and _dc_fixed(structure, onum):
+            k = k[k > 0]
     else:
         k = _lines_from(frequencies, Np)
         if not use_ms and structure.n_int and np.any(k == 0):
@@ -100,8 +116,6 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
     w = 2 * np.pi * k / Np
     ratio = Y[k] / X[k]
     if use_ms:
-        msn, msd = check_model(Ms, exp.Ts, "Ms")
-        onum, oden = one_minus(msn, msd)
         c = _polyval_q(msn, w) / _polyval_q(msd, w)
         D = structure.freqresp_times(w, onum, oden, name="1 - Ms") * ratio
         desc = "(3.16) with eps_s = Ms u - K(rho)(1 - Ms) y"
@@ -117,7 +131,9 @@ def nonperiodic_constraint(experiment, structure, *, delta_N=None, Ms=None, l2, 
     """Stability constraint (3.10) from non-periodic data with windowed spectral estimates.
 
     ``Delta-hat(w_k) = Phi-hat_{r eps_s}(w_k) / Phi-hat_{r u}(w_k)`` with rectangular lag window
-    ``|tau| <= l2`` (3.8) at ``w_k = 2 pi k / (2 l2 + 1)``, ``k = 0..l2`` by default.
+    ``|tau| <= l2`` (3.8) at ``w_k = 2 pi k / (2 l2 + 1)``, ``k = 0..l2`` by default (``k = 1..l2``
+    for the closed-loop error (3.19) with an integral structure, where ``K(rho)`` is infinite at DC, and
+    when ``Ms(1) = 1`` and the structure has no integrator, where ``Delta(1) = 1`` for every ``rho``).
     """
     exp = experiment
     if int(l2) != l2 or l2 < 1 or l2 >= exp.N // 2:
@@ -132,6 +148,17 @@ def nonperiodic_constraint(experiment, structure, *, delta_N=None, Ms=None, l2, 
     if use_ms:
         msn, msd = check_model(Ms, exp.Ts, "Ms")
         onum, oden = one_minus(msn, msd)
+        if w is None and _dc_fixed(structure, onum):
+            w = 2 * np.pi * np.arange(1, l2 + 1) / (2 * l2 + 1)
+    if not use_ms and structure.n_int:
+        # (3.19) with an integral structure: K(rho) is infinite at DC, as in periodic_constraint
+        if w is None:
+            w = 2 * np.pi * np.arange(1, l2 + 1) / (2 * l2 + 1)
+        elif np.any(w == 0):
+            raise InputError("the DC line cannot be used in the closed-loop constraint (3.19) with an "
+                             "integral controller structure (K(rho) is infinite at DC); leave w = 0 out of "
+                             "`frequencies`.")
+    if use_ms:
         s0 = lsim((msn, msd), x)
         cols = structure.filter(exp.y, onum, oden, name="1 - Ms")
         desc = "(3.10) with eps_s = Ms u - K(rho)(1 - Ms) y"
@@ -194,3 +221,70 @@ def circulant_lmi(experiment, structure, *, Ms):
     r0 = np.real(np.fft.ifft(cR * E0)) / Np
     rc = np.real(np.fft.ifft(cR * Ec, axis=1)) / Np
     return _circulant(r_rr), _circulant(r0), np.array([_circulant(v) for v in rc])
+
+
+def lmi_memory_bytes(Np):
+    """Memory of the dense KKT block that an interior-point solver (Clarabel) forms for (3.26).
+
+    The LMI is ``2 Np x 2 Np``; its cone has ``d = Np (2 Np + 1)`` free entries and the scaling
+    block of the KKT system is a dense ``d x d`` matrix: ``8 d^2`` bytes.
+    """
+    d = Np * (2 * Np + 1)
+    return 8.0 * d * d
+
+
+def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=None, solver_options=None,
+                        max_memory=6e9):
+    """Minimise ``||A rho - b||^2`` subject to the circulant LMI (3.26) (Theorem 3.5).
+
+    Parameters
+    ----------
+    problem : LinearProblem
+        The criterion (e.g. from :func:`ddmrc.correlation.correlation_problem`).
+    experiment, structure, Ms, delta_N
+        As in :func:`circulant_lmi`.
+    solver : str, optional
+        cvxpy SDP solver: ``"CLARABEL"`` (interior point, default) or ``"SCS"`` (first order, far
+        less memory, lower accuracy unless ``eps_abs``/``eps_rel`` are tightened).
+    solver_options : dict, optional
+        Passed to ``cvxpy.Problem.solve``.
+    max_memory : float
+        Refuse (with :class:`~ddmrc.SolverError`) when Clarabel would need more bytes than this
+        for its dense KKT block (see :func:`lmi_memory_bytes`).
+
+    Returns
+    -------
+    SolveOutcome
+    """
+    import time
+    import cvxpy as cp
+    from .exceptions import InfeasibleError, SolverError
+    from .solve import SolveOutcome
+
+    t0 = time.perf_counter()
+    solver = solver or "CLARABEL"
+    Np = experiment.period
+    if solver == "CLARABEL" and lmi_memory_bytes(Np) > max_memory:
+        raise SolverError(f"the circulant LMI (3.26) for Np = {Np} is a {2 * Np}x{2 * Np} matrix inequality; an "
+                          f"interior-point solver needs about {lmi_memory_bytes(Np) / 1e9:.0f} GB for it "
+                          f"(limit {max_memory / 1e9:.0f} GB). Use the DFT form (form='dft'), which is equivalent "
+                          "(Theorem 3.5), or solver='SCS'.")
+    Crr, C0, Cc = circulant_lmi(experiment, structure, Ms=Ms)
+    rho = cp.Variable(structure.n_params)
+    Ce = C0 - sum(rho[i] * Cc[i] for i in range(structure.n_params))
+    Z = cp.bmat([[delta_N ** 2 * (Crr @ Crr), Ce], [Ce.T, np.eye(Np)]])
+    p = cp.Problem(cp.Minimize(cp.sum_squares(problem.A @ rho - problem.b)), [(Z + Z.T) / 2 >> 0])
+    opts = dict(solver_options or {})
+    if solver == "CLARABEL":
+        # Clarabel's chordal decomposition of this dense LMI fails numerically: solve it whole
+        opts.setdefault("chordal_decomposition_enable", False)
+    try:
+        p.solve(solver=solver, **opts)
+    except cp.error.SolverError as e:
+        raise SolverError(f"the SDP solver {solver} failed on the circulant LMI (3.26): {e}") from e
+    if p.status in ("infeasible", "infeasible_inaccurate"):
+        raise InfeasibleError("no controller satisfies the circulant LMI (3.26); reconsider the reference model.")
+    if rho.value is None:
+        raise SolverError(f"the SDP solver {solver} returned status {p.status!r} on the circulant LMI (3.26).")
+    r = np.asarray(rho.value, dtype=float)
+    return SolveOutcome(r, "optimal", problem.criterion(r), None, 1, None, time.perf_counter() - t0)
