@@ -17,9 +17,58 @@ from .systems import (qcoeffs, polymul, polyadd, unit_root_multiplicity, remove_
 __all__ = ["Evaluation", "evaluate", "criterion_J", "criterion_Jmr", "delta", "achieved"]
 
 
-def _cancel(num, den):
+def _split_delay(p):
+    """``p = q^-d p'`` with ``p'_0 != 0``: returns ``(d, p')`` (``p`` trimmed of trailing zeros)."""
+    p = np.trim_zeros(np.asarray(p, dtype=float), "b")
+    if p.size == 0:
+        return 0, np.zeros(1)
+    d = int(np.flatnonzero(p)[0])
+    return d, p[d:]
+
+
+def _from_roots(lead, roots):
+    """``lead * prod_i (1 - r_i q^-1)`` (real coefficients; the roots come in conjugate pairs)."""
+    return lead * np.real(np.poly(roots)) if len(roots) else np.array([float(lead)])
+
+
+def _cancel(num, den, tol=1e-7):
+    """Cancel common factors of ``num/den``: exactly at q = 1, then numerically matching roots.
+
+    Products such as ``(1 - Ms) G`` with an unstable plant contain the unstable poles of ``G`` in
+    both polynomials (T §3.3: ``(1 - Ms) G`` is stable); without the cancellation the product would
+    look unstable.  Roots closer than ``tol`` (relative) are taken as common.
+    """
     m = min(unit_root_multiplicity(num), unit_root_multiplicity(den))
-    return remove_unit_roots(num, m), remove_unit_roots(den, m)
+    num, den = remove_unit_roots(num, m), remove_unit_roots(den, m)
+    dn, pn = _split_delay(num)
+    dd, pd = _split_delay(den)
+    if not np.any(pn) or pn.size == 1 or pd.size == 1:
+        return num, den
+    try:
+        with np.errstate(all="ignore"):
+            rn = np.roots(pn / np.abs(pn).max())            # scaled: the roots do not change
+            rd = np.roots(pd / np.abs(pd).max())
+    except np.linalg.LinAlgError:                          # overflow (a tiny leading coefficient)
+        return num, den
+    if not (np.all(np.isfinite(rn)) and np.all(np.isfinite(rd))):
+        return num, den
+    rn, rd = list(rn), list(rd)
+    keep_d = []
+    for r in rd:
+        if rn:
+            dist = np.abs(np.asarray(rn) - r)
+            i = int(np.argmin(dist))
+            if dist[i] <= tol * max(1.0, abs(r)):
+                rn.pop(i)
+                continue
+        keep_d.append(r)
+    if len(keep_d) == len(rd):
+        return num, den
+    # rebuild; a common delay is cancelled too (q^-dn / q^-dd)
+    c = min(dn, dd)
+    num = np.concatenate([np.zeros(dn - c), _from_roots(pn[0], rn)])
+    den = np.concatenate([np.zeros(dd - c), _from_roots(pd[0], keep_d)])
+    return num, den
 
 
 def _mul(*rats):

@@ -153,10 +153,23 @@ class Structure:
         out *= scal
         return out
 
-    def filter(self, x, fnum=(1.0,), fden=(1.0,), name="the filter"):
-        """Time-domain signals ``beta_i F x`` from zero initial conditions, shape ``(n_params, N)``."""
+    def filter(self, x, fnum=None, fden=(1.0,), name="the filter"):
+        """Time-domain signals ``beta_i F x`` from zero initial conditions, shape ``(n_params, N)``.
+
+        Without a filter (``fnum=None``, ``F = 1/fden``) the basis functions are applied as they are,
+        integrators included.  With a filter numerator ``fnum`` (typically ``1 - M``), its zeros at 1
+        cancel the integrators exactly.
+
+        Raises
+        ------
+        InputError
+            If ``fnum`` is given and has fewer zeros at 1 than the structure has integrators.
+        """
         from scipy.signal import lfilter
-        fred = self._reduce_filter(fnum, name)
+        if fnum is None:
+            fred, den = np.ones(1), self._full_den()
+        else:
+            fred, den = self._reduce_filter(fnum, name), self.den
         z = lfilter(fred, np.asarray(fden, dtype=float), np.asarray(x, dtype=float))
         n = self.n_params
         if self.is_fir:
@@ -165,7 +178,7 @@ class Structure:
                 s = i + self._fir_delay
                 out[i, s:] = z[: z.size - s] if s < z.size else 0.0
             return out
-        z = lfilter([1.0], self.den, z)
+        z = lfilter([1.0], den, z)
         return np.array([lfilter(self.nums[i], [1.0], z) for i in range(n)])
 
     def unit_static_gain_row(self):
@@ -180,8 +193,9 @@ def fir(order, delay=0, Ts=1.0):
 
     Examples
     --------
-    >>> fir(2).controller([1, 0.5, 0.25])
-    TransferFunction(array([1.  , 0.5 , 0.25]), array([1., 0., 0.]), 1.0)
+    >>> from ddmrc.systems import qcoeffs
+    >>> qcoeffs(fir(2).controller([1, 0.5, 0.25]))
+    (array([1.  , 0.5 , 0.25]), array([1.]))
     """
     if int(order) != order or order < 0:
         raise InputError(f"`order` must be a non-negative integer, got {order!r}.")

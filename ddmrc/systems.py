@@ -10,8 +10,10 @@ Frequency responses are evaluated as ``H(e^{jw}) = B(e^{-jw}) / A(e^{-jw})`` wit
 rad/sample; multiply by ``1/Ts`` to get rad/s.
 """
 
-import numpy as np
+import numbers
+
 import control
+import numpy as np
 from scipy import signal
 
 from .exceptions import InputError, InputTypeError
@@ -98,11 +100,19 @@ def _trim(p):
     return p[: nz[-1] + 1].copy() if nz.size else np.zeros(1)
 
 
-def as_tf(sys, Ts=None, name="system"):
+def as_tf(sys, Ts=None, name="system", check_dt=True):
     """Return ``sys`` as a discrete SISO :class:`control.TransferFunction`.
 
     Accepts a TransferFunction, a StateSpace, a scalar (a static gain, needs ``Ts``) or a
-    ``(num, den)`` pair of q^-1 coefficients (needs ``Ts``).
+    ``(num, den)`` pair of q^-1 coefficients (needs ``Ts``).  With ``Ts`` given and ``check_dt``, a
+    system sampled with another ``dt`` is rejected (``dt=True``, "some discrete time", is accepted).
+
+    Raises
+    ------
+    InputError
+        If ``sys`` is not SISO, continuous-time, sampled with another ``dt`` or not finite.
+    InputTypeError
+        If ``sys`` is none of the accepted types.
     """
     if isinstance(sys, control.StateSpace):
         sys = control.ss2tf(sys)
@@ -112,8 +122,15 @@ def as_tf(sys, Ts=None, name="system"):
         if sys.dt is None or sys.dt is False or sys.dt == 0:
             raise InputError(f"`{name}` is continuous-time; discretise it first "
                              "(e.g. control.sample_system(sys, Ts, 'zoh')).")
+        if (check_dt and Ts is not None and sys.dt is not True
+                and abs(float(sys.dt) - float(Ts)) > 1e-9 * float(Ts)):
+            raise InputError(f"`{name}` has dt={sys.dt} but Ts={Ts} is needed here (the sampling time of the "
+                             "data or plant); build it with that sampling time "
+                             f"(e.g. ddmrc.qtf(num, den, {Ts})).")
         return sys
-    if np.isscalar(sys) and np.isfinite(sys):
+    if isinstance(sys, (numbers.Real, np.number)) and not isinstance(sys, (bool, np.bool_)):
+        if not np.isfinite(sys):
+            raise InputError(f"`{name}` is the scalar {sys!r}; a static gain must be finite.")
         if Ts is None:
             raise InputError(f"`{name}` is a scalar; a sampling time is needed to make it a system.")
         return qtf([float(sys)], [1.0], Ts)
@@ -334,7 +351,7 @@ def check_model(M, Ts, name="M"):
     InputError
         If ``M`` is not proper, not stable, or sampled with another ``Ts`` than the data.
     """
-    M = as_tf(M, Ts, name)
+    M = as_tf(M, Ts, name, check_dt=False)          # dt is checked below, after properness and stability
     if not is_proper(M):
         raise InputError(f"`{name}` is not proper (not causal): give a reference model with at least as many "
                          "poles as zeros.")

@@ -83,10 +83,23 @@ def open_loop_experiment(plant, r, *, period=None, noise_std=None, snr=None, see
     -------
     Experiment
         With ``info`` holding ``y0`` (noise-free output), ``v`` (noise), ``noise_std`` and ``snr``.
+
+    Raises
+    ------
+    InputError
+        On bad signals, or a linear plant with poles outside the unit circle (use the closed-loop
+        scheme).  Poles on the unit circle (an integrator) are accepted; a periodic steady state
+        then needs an input without energy at those frequencies (zero mean for an integrator).
     """
     r = _check_periodic(r, period)
     rng = _rng(seed)
     if isinstance(plant, LinearPlant):
+        poles = _roots_q(qcoeffs(plant.G)[1])
+        if poles.size and np.any(np.abs(poles) > 1 + 1e-9):
+            bad = np.round(poles[np.abs(poles) > 1], 4).tolist()
+            raise InputError(f"`plant` is unstable (poles {bad}): its "
+                             "open-loop output grows without bound and has no periodic steady state. Run "
+                             "closed_loop_experiment with a stabilising controller (T Fig 2.2) instead.")
         if period is not None:
             y0 = np.tile(lsim_periodic(plant.G, r[:period]), r.size // period)
         else:

@@ -1,0 +1,105 @@
+"""Tests of ddmrc.data.Experiment: validation on construction and derived properties."""
+
+import numpy as np
+import pytest
+
+from ddmrc import Experiment, InputError, signals
+
+
+@pytest.fixture
+def r():
+    return signals.prbs(5, periods=3)             # 93 samples, period 31
+
+
+def test_open_loop_properties(r):
+    y = np.roll(r, 1)
+    e = Experiment(r, y, Ts=0.1, period=31)
+    assert e.N == 93 and e.n_periods == 3 and e.periodic and not e.closed_loop
+    assert e.u is e.r
+    assert e.u1 is None and e.u2 is None
+    assert e.Ts == 0.1 and isinstance(e.Ts, float)
+    assert "open-loop" in repr(e) and "period=31 x 3" in repr(e)
+    np.testing.assert_array_equal(e.averaged["r"], r[:31])
+    assert set(e.averaged) == {"r", "y"}
+    np.testing.assert_allclose(e.dft["R"], np.fft.fft(r[:31]))
+    np.testing.assert_allclose(e.dft["Y"], np.fft.fft(y[:31]))
+
+
+def test_non_periodic_properties(r):
+    e = Experiment(list(r), list(r))                # lists are accepted
+    assert not e.periodic and e.n_periods is None and e.period is None
+    assert isinstance(e.r, np.ndarray)
+    with pytest.raises(InputError, match="`period`"):
+        e.averaged
+
+
+def test_column_vectors_are_flattened(r):
+    e = Experiment(r[:, None], r[None, :])
+    assert e.r.shape == (93,) and e.y.shape == (93,)
+
+
+def test_averaging_removes_noise_mean(rng, r):
+    noise = rng.standard_normal(93)
+    e = Experiment(r, r + noise, period=31)
+    np.testing.assert_allclose(e.averaged["y"], r[:31] + noise.reshape(3, 31).mean(axis=0))
+
+
+@pytest.mark.parametrize("which", ["u1", "u2", "both"])
+def test_closed_loop_completion(rng, r, which):
+    u1 = rng.standard_normal(r.size)
+    kw = {"u1": u1} if which == "u1" else {"u2": u1 + r} if which == "u2" else {"u1": u1, "u2": u1 + r}
+    e = Experiment(r, rng.standard_normal(r.size), period=31, **kw)
+    assert e.closed_loop
+    np.testing.assert_allclose(e.u1, u1, atol=1e-14)
+    np.testing.assert_allclose(e.u2, u1 + r, atol=1e-14)
+    assert e.u is e.u2
+    assert set(e.averaged) == {"r", "y", "u1", "u2"}
+    assert set(e.dft) == {"R", "Y", "U1", "U2"}
+    assert "closed-loop" in repr(e)
+
+
+def test_experiment_is_frozen(r):
+    e = Experiment(r, r)
+    with pytest.raises(AttributeError):
+        e.r = r
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(y=np.zeros(92)), r"`y` has 92 samples but `r` has 93"),
+    (dict(u1=np.zeros(94)), r"`u1` has 94 samples"),
+    (dict(u2=np.zeros(10)), r"`u2` has 10 samples"),
+    (dict(y=np.r_[np.zeros(92), np.nan]), r"`y` contains NaN or inf.*92"),
+    (dict(y=np.r_[np.inf, np.zeros(92)]), r"`y` contains NaN or inf"),
+    (dict(u1=np.r_[np.zeros(92), -np.inf]), r"`u1` contains NaN or inf"),
+    (dict(period=31.5), r"`period` must be an integer"),
+    (dict(period="31"), r"`period` must be an integer"),
+    (dict(period=True), r"`period` must be an integer"),
+    (dict(period=2), r"`period` must be at least 3"),
+    (dict(period=30), r"not a whole number of periods of 30.*keep 90 samples"),
+    (dict(Ts=0.0), r"`Ts` must be a positive"),
+    (dict(Ts=np.nan), r"`Ts` must be a positive"),
+    (dict(y=np.zeros((93, 2))), r"`y` must be a 1-D signal"),
+])
+def test_bad_input(r, kwargs, match):
+    kw = dict(y=np.zeros(93))
+    kw.update(kwargs)
+    y = kw.pop("y")
+    with pytest.raises(InputError, match=match):
+        Experiment(r, y, **kw)
+
+
+def test_bad_excitation():
+    with pytest.raises(InputError, match="`r` contains NaN"):
+        Experiment(np.r_[1.0, np.nan, 0.0], np.zeros(3))
+    with pytest.raises(InputError, match="`r` is constant"):
+        Experiment(np.ones(10), np.zeros(10))
+    with pytest.raises(InputError, match="`r` must have at least 2 samples"):
+        Experiment([1.0], [0.0])
+
+
+def test_u2_must_equal_u1_plus_r(rng, r):
+    u1 = rng.standard_normal(r.size)
+    with pytest.raises(InputError, match=r"`u2` must equal `u1 \+ r`"):
+        Experiment(r, np.zeros(r.size), u1=u1, u2=u1)
+    # a rounding-level mismatch is accepted
+    Experiment(r, np.zeros(r.size), u1=u1, u2=u1 + r + 1e-12)

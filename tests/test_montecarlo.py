@@ -1,0 +1,82 @@
+"""Tests of ddmrc.montecarlo: reproducible, worker-independent runs and the binomial interval."""
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+from ddmrc import InputError, montecarlo
+
+
+def draw(ss, n=3, scale=1.0):
+    """A run: a few numbers from the run's own stream (module level, so joblib can pickle it)."""
+    return scale * np.random.default_rng(ss).standard_normal(n)
+
+
+def test_run_is_reproducible_and_streams_are_independent():
+    a = montecarlo.run(draw, 6, seed=11, progress=False)
+    b = montecarlo.run(draw, 6, seed=11, progress=False)
+    c = montecarlo.run(draw, 6, seed=12, progress=False)
+    assert len(a) == 6
+    np.testing.assert_array_equal(np.array(a), np.array(b))
+    assert not np.allclose(np.array(a), np.array(c))
+    # different runs get different streams
+    assert len({tuple(x) for x in a}) == 6
+
+
+def test_run_passes_arguments():
+    out = montecarlo.run(draw, 2, 5, seed=0, progress=False, scale=0.0)
+    assert all(x.shape == (5,) and np.all(x == 0) for x in out)
+
+
+def test_run_does_not_depend_on_the_number_of_workers():
+    one = montecarlo.run(draw, 8, seed=3, n_jobs=1, progress=False)
+    two = montecarlo.run(draw, 8, seed=3, n_jobs=2, progress=False)
+    np.testing.assert_array_equal(np.array(one), np.array(two))
+
+
+def test_child_seed_reproduces_one_run():
+    out = montecarlo.run(draw, 5, seed=21, progress=False)
+    np.testing.assert_array_equal(draw(montecarlo.child_seed(21, 3)), out[3])
+
+
+def test_run_with_progress_bar(capsys):
+    out = montecarlo.run(draw, 3, seed=0, desc="runs")
+    assert len(out) == 3
+    assert "runs" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("n_runs", [0, -1, 2.5])
+def test_run_bad_n_runs(n_runs):
+    with pytest.raises(InputError, match="`n_runs`"):
+        montecarlo.run(draw, n_runs, progress=False)
+
+
+def test_memory_caches(tmp_path):
+    mem = montecarlo.memory(tmp_path / "cache")
+    calls = []
+
+    def f(x):
+        calls.append(x)
+        return 2 * x
+
+    g = mem.cache(f)
+    assert g(3) == 6 and g(3) == 6
+    assert calls == [3]
+
+
+def test_binomial_interval():
+    p, lo, hi, std = montecarlo.binomial_interval(30, 100)
+    assert p == 0.3 and lo < 0.3 < hi
+    assert np.isclose(std, np.sqrt(0.3 * 0.7 / 100))
+    # Wilson score interval, as scipy computes it
+    ci = binomtest(30, 100).proportion_ci(0.95, method="wilson")
+    assert np.isclose(lo, ci.low, rtol=1e-9) and np.isclose(hi, ci.high, rtol=1e-9)
+    # the edges stay in [0, 1] and are not degenerate
+    p0, lo0, hi0, _ = montecarlo.binomial_interval(0, 50)
+    assert p0 == 0 and abs(lo0) < 1e-12 and 0 < hi0 < 0.1
+    p1, lo1, hi1, _ = montecarlo.binomial_interval(50, 50)
+    assert abs(hi1 - 1) < 1e-12 and 0.9 < lo1 < 1
+    # a wider interval at a higher level
+    assert montecarlo.binomial_interval(30, 100, level=0.99)[1] < lo
+    with pytest.raises(InputError, match="`n`"):
+        montecarlo.binomial_interval(0, 0)
