@@ -24,6 +24,7 @@ This module knows nothing about control.
 """
 
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +32,11 @@ import scipy.linalg as sla
 from scipy.linalg import lapack
 
 from .exceptions import InfeasibleError, InputError, SolverError
+
+try:
+    from threadpoolctl import threadpool_limits as _threadpool_limits
+except ImportError:                                   # optional: without it the BLAS default is kept
+    _threadpool_limits = None
 
 __all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem"]
 
@@ -107,6 +113,19 @@ def _nullspace_param(problem):
         raise InfeasibleError("the equality constraints A_eq rho = b_eq are inconsistent.")
     N = sla.null_space(Aeq)
     return rho_p, N
+
+
+#: Number of BLAS threads for the dense linear algebra of :func:`solve_problem` (``None``: the BLAS
+#: default).  Threaded OpenBLAS stalls when the cores are shared with other jobs: at the FAMMDD scale on
+#: the 2-core benchmark machine the solve took 3-4 s with 2 threads next to other jobs, 0.2-0.3 s with
+#: one (benchmarks/RESULTS.md).  Needs threadpoolctl; without it the BLAS default is kept.
+BLAS_THREADS = 1
+
+
+def _blas_limits():
+    if BLAS_THREADS is None or _threadpool_limits is None:
+        return nullcontext()
+    return _threadpool_limits(limits=BLAS_THREADS, user_api="blas")
 
 
 _RANK_MSG = ("the criterion matrix is rank deficient: the data do not determine all controller parameters. "
@@ -255,6 +274,12 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
     SolverError
         When the conic solver fails.
     """
+    with _blas_limits():
+        return _solve_problem(problem, constraint, method=method, solver=solver, tol=tol, max_iter=max_iter,
+                              batch=batch)
+
+
+def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch):
     t0 = time.perf_counter()
     solver = solver or "CLARABEL"
     if method not in ("active-set", "direct"):
