@@ -2,7 +2,8 @@
 #
 #   make venv    create .venv (python3.11) and install environment.txt + ddmrc (editable)
 #   make book    execute every notebook and build the book into _build/html (warnings are errors)
-#   make test    unit tests (tests/) and nbval on every notebook (notebooks/*.ipynb)
+#   make test    unit tests (tests/), nbval on every notebook (notebooks/*.ipynb) and a -W build
+#                of the book without execution (book-check)
 #   make clean   remove build and test artefacts (keeps .venv and the simulation caches;
 #                `make distclean` removes those too)
 
@@ -35,7 +36,7 @@ NB_CELL_TIMEOUT := 1800
 BOOK_TOC   ?= book/_toc.yml
 BOOK_FLAGS := --path-output . --config book/_config.yml --toc $(BOOK_TOC) -W --keep-going --all
 
-.PHONY: help venv book test unit nbval lint doctest clean distclean
+.PHONY: help venv book book-check test unit nbval lint doctest clean distclean
 
 help:
 	@echo "make venv | book | test | unit | nbval | lint | doctest | clean | distclean"
@@ -63,6 +64,7 @@ test: venv
 	@status=0; \
 	$(MAKE) --no-print-directory unit || status=1; \
 	$(MAKE) --no-print-directory nbval || status=1; \
+	$(MAKE) --no-print-directory book-check || status=1; \
 	if [ $$status -ne 0 ]; then echo "make test: FAILED (see above)"; fi; \
 	exit $$status
 
@@ -75,6 +77,14 @@ unit: venv
 nbval: venv
 	$(NB_ENV) $(BIN)/pytest --nbval-lax --nbval-current-env \
 	    --nbval-cell-timeout=$(NB_CELL_TIMEOUT) notebooks
+
+# The book's prose, API page and notebook sources built with -W but without executing the
+# notebooks (nbval executes them): catches docstring and markup warnings in CI in seconds.
+book-check: venv
+	@mkdir -p _build/check
+	sed 's/execute_notebooks: force/execute_notebooks: "off"/' book/_config.yml > _build/check/_config.yml
+	$(NB_ENV) $(BIN)/jupyter-book build . --path-output _build/check --config _build/check/_config.yml \
+	    --toc $(BOOK_TOC) -W --keep-going --all
 
 lint: venv
 	$(BIN)/ruff check .

@@ -55,7 +55,7 @@ def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=N
         it = par(delayed(fn)(s, *args, **kwargs) for s in seeds)
     if progress:
         from tqdm import tqdm
-        it = tqdm(it, total=int(n_runs), desc=desc, leave=True)
+        it = tqdm(it, total=int(n_runs), desc=desc, leave=True, mininterval=5.0)
     return list(it)
 
 
