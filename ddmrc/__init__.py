@@ -9,14 +9,15 @@ The public names are re-exported here; each is documented in its module.
 """
 
 from . import (signals, systems, structures, stability, solve, results, evaluation, montecarlo, plotting,
-               exceptions, plants, correlation, data)
+               exceptions, plants, correlation, data, vrft as _vrft_module)
 from .systems import qtf
 from .data import Experiment
 from .correlation import cbt
+from .vrft import vrft
 from .results import TuningResult
 from .exceptions import DDMRCError, InfeasibleError, InputError, InputTypeError, SolverError
 
-__all__ = ["qtf", "Experiment", "cbt", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
+__all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
            "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data"]
 

@@ -1,0 +1,170 @@
+"""Virtual Reference Feedback Tuning (VRFT), T §3.6.2 and §5.1.2, with the stability constraints.
+
+Campi, Lecchini and Savaresi's VRFT fits ``K(rho)`` to the virtual error ``e = (M^-1 - 1) y`` and the
+input ``u``: minimise ``sum_t (L_v [u(t) - K(rho) e(t)])^2``.  With ``L_v = M (1 - M)`` this is
+
+    sum_t ( (1 - M) [M u(t) - K(rho)(1 - M) y(t)] )^2 = sum_t (s(t) - phi(t)^T rho)^2,
+
+``s = (1 - M) M u`` and ``phi = beta (1 - M)^2 y`` (T (2.19)-(2.20), Fig 2.4): the error of the tuning
+scheme of T Fig 2.1 filtered by ``L = 1 - M``, with no inverse of ``M``.  ddmrc writes VRFT in this
+form, with ``L`` selectable (default ``1 - M``).  The criterion is linear in ``rho``:
+
+* least squares (2.23) (biased by the noise on ``y``);
+* instrumental variables (5.4), (5.7): ``zeta = beta (1 - M)^2 y2`` from a repeated experiment with the
+  same input (consistent), or from the simulated output of a plant model, ``y2 = G_hat u``.  The IV
+  equations ``(1/N) Z^T (s - Phi rho) = 0`` are solved as the square least-squares problem
+  ``||Z^T Phi rho - Z^T s||^2``, whose minimiser is the IV estimate; under stability constraints the
+  same criterion is minimised subject to them.
+
+The stability constraints (3.16)/(3.10) are added exactly as for CbT (T §3.6.2: "these constraints
+can be added to any data-driven controller tuning scheme"), estimated from all available data.
+"""
+
+import time
+
+import numpy as np
+from scipy.signal import lfilter
+
+from .data import Experiment
+from .exceptions import InputError, InputTypeError
+from .results import TuningResult
+from .solve import LinearProblem, solve_problem
+from .stability import stability_constraint
+from .structures import Structure
+from .systems import as_tf, check_model, one_minus, qcoeffs, _polyval_q
+
+__all__ = ["vrft", "vrft_problem"]
+
+
+def _filter_signals(x, y, structure, mn, md, lnum, lden, cyclic):
+    """s = L M x and phi_i = L beta_i (1 - M) y, cyclically (periodic steady state) or from rest."""
+    onum, oden = one_minus(mn, md)
+    if cyclic:
+        N = x.size
+        w = 2 * np.pi * np.arange(N) / N
+        Lw = _polyval_q(lnum, w) / _polyval_q(lden, w)
+        Mw = _polyval_q(mn, w) / _polyval_q(md, w)
+        s = np.real(np.fft.ifft(Lw * Mw * np.fft.fft(x)))
+        P = structure.freqresp_times(w, onum, oden, name="1 - M")
+        phi = np.real(np.fft.ifft(P * (Lw * np.fft.fft(y)), axis=1))
+        return s, phi
+    s = lfilter(np.convolve(lnum, mn), np.convolve(lden, md), x)
+    phi = structure.filter(y, np.convolve(lnum, onum), np.convolve(lden, oden), name="1 - M")
+    return s, phi
+
+
+def vrft_problem(experiment, M, structure, *, L=None, instrument_experiment=None, model=None, cyclic=None):
+    """The VRFT criterion as a :class:`~ddmrc.solve.LinearProblem`.
+
+    Returns ``(problem, kind)`` with ``kind`` one of ``"least squares"``, ``"IV (repeated experiment)"``,
+    ``"IV (model)"``.  Parameters as in :func:`vrft`.
+    """
+    exp = experiment
+    if not isinstance(exp, Experiment):
+        raise InputTypeError(f"`experiment` must be a ddmrc.Experiment, got {type(exp).__name__}.")
+    if not isinstance(structure, Structure):
+        raise InputTypeError(f"`structure` must be a ddmrc.structures.Structure, got {type(structure).__name__}.")
+    mn, md = check_model(M, exp.Ts, "M")
+    if L is None:
+        lnum, lden = one_minus(mn, md)
+    else:
+        lnum, lden = qcoeffs(as_tf(L, exp.Ts, "L"))
+    cyc = exp.periodic if cyclic is None else bool(cyclic)
+    if cyc and not exp.periodic:
+        raise InputError("`cyclic=True` needs periodic data (declare `period` in the Experiment).")
+    x = exp.u
+    s, phi = _filter_signals(x, exp.y, structure, mn, md, lnum, lden, cyc)
+    N = x.size
+    if instrument_experiment is not None and model is not None:
+        raise InputError("give either `instrument_experiment` or `model` for the instruments, not both.")
+    if instrument_experiment is not None:
+        e2 = instrument_experiment
+        if not isinstance(e2, Experiment):
+            raise InputTypeError("`instrument_experiment` must be a ddmrc.Experiment.")
+        if e2.N != N or not np.allclose(e2.u, x, atol=1e-9 * max(1.0, np.abs(x).max())):
+            raise InputError("`instrument_experiment` must repeat the experiment with the same input (same u, same "
+                             "length), so that only the noise differs (T §5.1.2).")
+        _, z = _filter_signals(x, e2.y, structure, mn, md, lnum, lden, cyc)
+        kind = "IV (repeated experiment)"
+    elif model is not None:
+        yhat = _simulate(as_tf(model, exp.Ts, "model"), x, exp.period if cyc else None)
+        _, z = _filter_signals(x, yhat, structure, mn, md, lnum, lden, cyc)
+        kind = "IV (model)"
+    else:
+        return LinearProblem(phi.T, s), "least squares"
+    return LinearProblem(z @ phi.T / N, z @ s / N), kind
+
+
+def _simulate(G, x, period):
+    from .systems import lsim, lsim_periodic
+    if period is not None:
+        return np.tile(lsim_periodic(G, x[:period]), x.size // period)
+    return lsim(G, x)
+
+
+def _combined(exp, e2):
+    """Both experiments as one record (for the stability constraint, T §3.6.2)."""
+    if e2 is None:
+        return exp
+    if exp.periodic != e2.periodic or exp.period != e2.period or exp.closed_loop != e2.closed_loop:
+        return exp
+    kw = {}
+    if exp.closed_loop:
+        kw = {"u1": np.concatenate([exp.u1, e2.u1])}
+    return Experiment(np.concatenate([exp.r, e2.r]), np.concatenate([exp.y, e2.y]), Ts=exp.Ts, period=exp.period,
+                      **kw)
+
+
+def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=None, delta_N=None, Ms=None,
+         frequencies=None, l2=None, solver=None, cyclic=None, method="active-set"):
+    """VRFT controller, optionally with instruments and with stability constraints.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop data (or closed-loop data, then ``u2`` is the input).
+    M : control.TransferFunction
+        Reference model.
+    structure : Structure
+        Controller parameterisation.
+    L : control.TransferFunction, optional
+        Filter of the error ``L [M u - K(rho)(1 - M) y]``; default ``1 - M`` (T's VRFT, Campi's
+        ``L_v = M(1 - M)`` on the virtual error).
+    instrument_experiment : Experiment, optional
+        A repeated experiment with the same input: instruments ``beta (1 - M) L y2`` (T §5.1.2).
+    model : control.TransferFunction, optional
+        A plant model: instruments from its simulated output (T §5.1.2, "identification of the plant").
+    delta_N : float, optional
+        Stability constraint bound (3.16)/(3.10), estimated from all data (both experiments).
+    Ms : control.TransferFunction, optional
+        Model of the stability condition (default ``M`` for open-loop data).
+    frequencies, l2, solver, method
+        As in :func:`ddmrc.cbt`.
+    cyclic : bool, optional
+        Filter periodic data cyclically, i.e. in periodic steady state (default for periodic data);
+        ``False`` filters from rest with ``scipy.signal.lfilter`` as the original VRFT.
+
+    Returns
+    -------
+    TuningResult
+    """
+    t0 = time.perf_counter()
+    if delta_N is not None and not (0 < delta_N < 1):
+        raise InputError(f"`delta_N` must lie in (0, 1) (Theorem 3.1), got {delta_N!r}.")
+    prob, kind = vrft_problem(experiment, M, structure, L=L, instrument_experiment=instrument_experiment,
+                              model=model, cyclic=cyclic)
+    both = _combined(experiment, instrument_experiment)
+    ms = Ms if Ms is not None else (None if experiment.closed_loop else M)
+    if not both.periodic and l2 is None:
+        l2 = max(structure.n_params, min(both.N // 10, 100))
+    con = stability_constraint(both, structure, delta_N=delta_N, Ms=ms, frequencies=frequencies, l2=l2)
+    t1 = time.perf_counter()
+    out = solve_problem(prob, con if delta_N is not None else None, solver=solver, method=method)
+    t2 = time.perf_counter()
+    Dh = con.values(out.rho)
+    return TuningResult(
+        rho=out.rho, controller=structure.controller(out.rho, experiment.Ts), status=out.status,
+        criterion=out.criterion, delta_hat=float(np.max(np.abs(Dh))), active=out.active, solve_time=out.solve_time,
+        frequencies=con.w, Delta_hat=Dh, delta_N=delta_N, structure=structure, method="VRFT " + kind,
+        timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
+        info={"constraint": con.description, "problem": prob, "iterations": out.iterations})
