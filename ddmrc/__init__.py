@@ -9,7 +9,7 @@ The public names are re-exported here; each is documented in its module.
 """
 
 from . import (signals, systems, structures, stability, solve, results, evaluation, montecarlo, plotting,
-               exceptions, plants, correlation, data, vrft as _vrft_module)
+               exceptions, plants, correlation, data)
 from .systems import qtf
 from .data import Experiment
 from .correlation import cbt
