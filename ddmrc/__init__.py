@@ -8,14 +8,27 @@ convex H-infinity constraint that guarantees closed-loop stability (``delta_N``)
 The public names are re-exported here; each is documented in its module.
 """
 
-from . import (signals, systems, structures, stability, solve, results, evaluation, montecarlo, plotting,
-               exceptions, plants, correlation, data)
-from .systems import qtf
-from .data import Experiment
+from . import (
+               correlation,
+               data,
+               evaluation,
+               exceptions,
+               montecarlo,
+               plants,
+               plotting,
+               results,
+               signals,
+               solve,
+               stability,
+               structures,
+               systems,
+)
 from .correlation import cbt
-from .vrft import vrft
-from .results import TuningResult
+from .data import Experiment
 from .exceptions import DDMRCError, InfeasibleError, InputError, InputTypeError, SolverError
+from .results import TuningResult
+from .systems import qtf
+from .vrft import vrft
 
 __all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",

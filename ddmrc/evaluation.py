@@ -11,8 +11,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .systems import (qcoeffs, polymul, polyadd, unit_root_multiplicity, remove_unit_roots, is_stabilizing,
-                      closed_loop, freqresp, h2norm2, hinfnorm, as_tf, one_minus, _roots_q)
+from .systems import (
+    _roots_q,
+    as_tf,
+    closed_loop,
+    freqresp,
+    h2norm2,
+    hinfnorm,
+    is_stabilizing,
+    one_minus,
+    polyadd,
+    polymul,
+    qcoeffs,
+    remove_unit_roots,
+    unit_root_multiplicity,
+)
 
 __all__ = ["Evaluation", "evaluate", "criterion_J", "criterion_Jmr", "delta", "achieved"]
 

@@ -8,7 +8,7 @@ simulations.
 """
 
 import numpy as np
-from joblib import Parallel, delayed, Memory
+from joblib import Memory, Parallel, delayed
 
 from .exceptions import InputError
 

@@ -219,6 +219,6 @@ def snr_noise_std(y0, snr, H=None):
         raise InputError(f"`snr` must be a positive variance ratio, got {snr!r}.")
     gain2 = 1.0
     if H is not None:
-        from .systems import qcoeffs, h2norm2
+        from .systems import h2norm2, qcoeffs
         gain2 = h2norm2(*qcoeffs(H))
     return float(np.sqrt(np.var(y0) / snr / gain2))

@@ -20,7 +20,7 @@ import numpy as np
 from .exceptions import InputError
 from .signals import windowed_spectrum
 from .solve import StabilityConstraint
-from .systems import check_model, one_minus, _polyval_q, lsim, unit_root_multiplicity
+from .systems import _polyval_q, check_model, lsim, one_minus, unit_root_multiplicity
 
 __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
            "solve_circulant_lmi", "lmi_memory_bytes",
@@ -257,7 +257,9 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
     SolveOutcome
     """
     import time
+
     import cvxpy as cp
+
     from .exceptions import InfeasibleError, SolverError
     from .solve import SolveOutcome
 

@@ -13,7 +13,7 @@ filters they are, also at DC, instead of dividing zero by zero.
 import numpy as np
 
 from .exceptions import InputError
-from .systems import (qtf, qcoeffs, polymul, remove_unit_roots, unit_root_multiplicity, _polyval_q, _trim)
+from .systems import _polyval_q, _trim, polymul, qcoeffs, qtf, remove_unit_roots, unit_root_multiplicity
 
 __all__ = ["Structure", "fir", "laguerre", "integral", "fixed", "pid"]
 

@@ -31,7 +31,7 @@ from .results import TuningResult
 from .solve import LinearProblem, solve_problem
 from .stability import stability_constraint
 from .structures import Structure
-from .systems import as_tf, check_model, one_minus, qcoeffs, _polyval_q
+from .systems import _polyval_q, as_tf, check_model, one_minus, qcoeffs
 
 __all__ = ["vrft", "vrft_problem"]
 

@@ -5,8 +5,8 @@ sample, zero-order hold, measurement noise included).  :class:`LinearPlant` also
 transfer function for exact evaluation and simulates whole signals at once.
 """
 
-from .linear import LinearPlant, LTIFilter
-from .experiments import open_loop_experiment, closed_loop_experiment
 from . import benchmarks
+from .experiments import closed_loop_experiment, open_loop_experiment
+from .linear import LinearPlant, LTIFilter
 
 __all__ = ["LinearPlant", "LTIFilter", "open_loop_experiment", "closed_loop_experiment", "benchmarks"]

@@ -15,7 +15,7 @@ import numpy as np
 from ..data import Experiment
 from ..exceptions import InputError
 from ..signals import snr_noise_std
-from ..systems import (as_tf, qcoeffs, lsim_periodic, lsim, polymul, polyadd, _roots_q, qtf)
+from ..systems import _roots_q, as_tf, lsim, lsim_periodic, polyadd, polymul, qcoeffs, qtf
 from .linear import LinearPlant, LTIFilter, _rng
 
 __all__ = ["open_loop_experiment", "closed_loop_experiment"]

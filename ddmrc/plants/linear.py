@@ -4,7 +4,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import InputError
-from ..systems import as_tf, qcoeffs, is_stable
+from ..systems import as_tf, is_stable, qcoeffs
 
 __all__ = ["LinearPlant", "LTIFilter"]
 
