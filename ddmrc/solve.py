@@ -118,7 +118,7 @@ def _nullspace_param(problem):
 #: Number of BLAS threads for the dense linear algebra of :func:`solve_problem` (``None``: the BLAS
 #: default).  Threaded OpenBLAS stalls when the cores are shared with other jobs: at the FAMMDD scale on
 #: the 2-core benchmark machine the solve took 3-4 s with 2 threads next to other jobs, 0.2-0.3 s with
-#: one (benchmarks/RESULTS.md).  Needs threadpoolctl; without it the BLAS default is kept.
+#: one (benchmarks/README.md).  Needs threadpoolctl; without it the BLAS default is kept.
 BLAS_THREADS = 1
 
 
