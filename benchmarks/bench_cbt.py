@@ -160,7 +160,8 @@ def machine_info():
     try:
         from threadpoolctl import threadpool_info
         info["blas_pools"] = [f"{d['internal_api']} {d.get('version')} ({d['filepath'].rsplit('/', 1)[-1]}): "
-                              f"{d['num_threads']} thread{'s' if d['num_threads'] != 1 else ''}" for d in threadpool_info()]
+                              f"{d['num_threads']} thread{'s' if d['num_threads'] != 1 else ''}"
+                              for d in threadpool_info()]
     except ImportError:
         info["blas_pools"] = ["threadpoolctl not installed"]
     info["loadavg_start"] = list(os.getloadavg())
@@ -335,7 +336,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true", help="one repetition, direct SOCP at 200 parameters only")
     p.add_argument("--reps", type=int, default=None, help="repetitions of (a) (default 5; (b) and (c) use 3)")
-    p.add_argument("--direct-sizes", default=None, help="parameters for (c), comma separated (default 200,400,800; '' skips (c))")
+    p.add_argument("--direct-sizes", default=None,
+                   help="parameters for (c), comma separated (default 200,400,800; '' skips (c))")
     p.add_argument("--blas-threads", default="1",
                    help="ddmrc.solve.BLAS_THREADS for the run: an integer, or 'default' for the BLAS default "
                         "(the library's default is 1)")
