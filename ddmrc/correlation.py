@@ -27,11 +27,11 @@ import numpy as np
 from .data import Experiment
 from .exceptions import InputError, InputTypeError
 from .results import TuningResult
-from .solve import LinearProblem, solve_problem
-from .stability import stability_constraint, solve_circulant_lmi
-from .structures import Structure
-from .systems import check_model, one_minus, _polyval_q, as_tf, qcoeffs
 from .signals import windowed_spectrum
+from .solve import LinearProblem, solve_problem
+from .stability import solve_circulant_lmi, stability_constraint
+from .structures import Structure
+from .systems import _polyval_q, as_tf, check_model, one_minus, qcoeffs
 
 __all__ = ["cbt", "correlation_problem"]
 
@@ -49,9 +49,9 @@ def _check_common(experiment, structure, l1, instruments):
     l1 = int(l1)
     lags = np.arange(-l1, l1 + 1) if instruments == "two-sided" else np.arange(0, l1 + 1)
     if lags.size < structure.n_params:
+        need = structure.n_params // 2 if instruments == "two-sided" else structure.n_params - 1
         raise InputError(f"`l1` = {l1} gives {lags.size} correlation lags for {structure.n_params} parameters: "
-                         f"the criterion cannot determine them. Use l1 >= "
-                         f"{(structure.n_params - 1 + 1) // 2 if instruments == 'two-sided' else structure.n_params - 1}.")
+                         f"the criterion cannot determine them. Use l1 >= {need}.")
     return l1, lags
 
 
@@ -208,7 +208,10 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
         Assert which scheme the data come from (by default read from the experiment).
     form : {"dft", "lmi"}
         Stability constraints as the DFT cones (3.16) or as the circulant-matrix LMI (3.26)
-        (Theorem 3.5; open-loop periodic data, small problems only).
+        (Theorem 3.5; open-loop periodic data, small problems only).  The LMI covers every DFT
+        line, DC included, so it is infeasible whenever ``Delta(1) = Ms(1) = 1`` for every
+        controller (``Ms`` with unit static gain and a structure without integrator); the DFT
+        form lets you leave such lines out (``frequencies``).
     method : {"active-set", "direct"}
         Constrained solver strategy (see :func:`ddmrc.solve.solve_problem`).
     solver_options : dict, optional
@@ -248,6 +251,8 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
                              "input `u2` in the Experiment; pass u1= or u2= when building it.")
         if not want and experiment.closed_loop:
             raise InputError("scheme='open-loop' was asked for closed-loop data (the Experiment has u1/u2).")
+    if delta_N is not None and (isinstance(delta_N, (str, bytes, bool)) or not np.isscalar(delta_N)):
+        raise InputTypeError(f"`delta_N` must be a number in (0, 1) or None, got {type(delta_N).__name__}.")
     if delta_N is not None and not (0 < delta_N < 1):
         raise InputError(f"`delta_N` must lie in (0, 1) (Theorem 3.1), got {delta_N!r}.")
     if form not in ("dft", "lmi"):

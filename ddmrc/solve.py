@@ -369,5 +369,8 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
         raise SolverError(f"the solver's answer violates the stability constraints by {np.max(v):.3g}; "
                           "try a tighter solver tolerance or method='direct'.")
     active = v > -tol * bound
+    inaccurate = status == "optimal_inaccurate"
     status = "optimal" if not active.any() else "optimal (constraints active)"
+    if inaccurate:   # feasibility was checked above at every frequency; optimality only to the solver's accuracy
+        status += ", solver accuracy reduced"
     return SolveOutcome(rho, status, problem.criterion(rho), active, it, W, time.perf_counter() - t0, lam)

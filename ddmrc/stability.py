@@ -285,7 +285,9 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
     except cp.error.SolverError as e:
         raise SolverError(f"the SDP solver {solver} failed on the circulant LMI (3.26): {e}") from e
     if p.status in ("infeasible", "infeasible_inaccurate"):
-        raise InfeasibleError("no controller satisfies the circulant LMI (3.26); reconsider the reference model.")
+        raise InfeasibleError("no controller satisfies the circulant LMI (3.26), which constrains every DFT line "
+                              "including DC (where Delta(1) = Ms(1) for a structure without integrator): reconsider "
+                              "the reference model, or use the DFT form (form='dft') with the lines you trust.")
     if rho.value is None:
         raise SolverError(f"the SDP solver {solver} returned status {p.status!r} on the circulant LMI (3.26).")
     r = np.asarray(rho.value, dtype=float)

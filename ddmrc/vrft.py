@@ -149,6 +149,8 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
     TuningResult
     """
     t0 = time.perf_counter()
+    if delta_N is not None and (isinstance(delta_N, (str, bytes, bool)) or not np.isscalar(delta_N)):
+        raise InputTypeError(f"`delta_N` must be a number in (0, 1) or None, got {type(delta_N).__name__}.")
     if delta_N is not None and not (0 < delta_N < 1):
         raise InputError(f"`delta_N` must lie in (0, 1) (Theorem 3.1), got {delta_N!r}.")
     prob, kind = vrft_problem(experiment, M, structure, L=L, instrument_experiment=instrument_experiment,
