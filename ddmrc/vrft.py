@@ -103,11 +103,20 @@ def _simulate(G, x, period):
 
 
 def _combined(exp, e2):
-    """Both experiments as one record (for the stability constraint, T §3.6.2)."""
+    """Both experiments as one record (for the stability constraint, T §3.6.2).
+
+    The two records are joined end to end: for periodic data (same period) the result is periodic
+    with the periods of both, so the constraint (3.16) uses the average over all of them.
+    """
     if e2 is None:
         return exp
-    if exp.periodic != e2.periodic or exp.period != e2.period or exp.closed_loop != e2.closed_loop:
-        return exp
+    if exp.period != e2.period:
+        raise InputError(f"`instrument_experiment` declares period={e2.period} but `experiment` has "
+                         f"period={exp.period}; a repeated experiment must declare the same period (its data "
+                         "also enter the stability constraint).")
+    if exp.closed_loop != e2.closed_loop:
+        raise InputError("`instrument_experiment` must come from the same scheme as `experiment` (both open "
+                         "loop or both closed loop, T Fig 2.1/2.2).")
     kw = {}
     if exp.closed_loop:
         kw = {"u1": np.concatenate([exp.u1, e2.u1])}
@@ -147,6 +156,23 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
     Returns
     -------
     TuningResult
+
+    Raises
+    ------
+    InputError
+        Bad arguments: an instrument experiment with another input, length, period or scheme than
+        ``experiment``, both ``instrument_experiment`` and ``model``, ``cyclic=True`` on non-periodic
+        data, ``delta_N`` outside (0, 1), or a reference model that is unstable or lacks the zeros of
+        ``1 - M`` at 1 that the structure's integrators need.
+    InputTypeError
+        Arguments of the wrong type.
+    InfeasibleError
+        When no controller in the structure satisfies the stability constraints.
+
+    Notes
+    -----
+    With instruments and ``delta_N``, the constrained problem minimises the squared IV residual
+    ``||(1/N) Z^T (s - Phi rho)||^2``, whose unconstrained minimiser is the IV estimate (5.7).
     """
     t0 = time.perf_counter()
     if delta_N is not None and (isinstance(delta_N, (str, bytes, bool)) or not np.isscalar(delta_N)):
