@@ -68,8 +68,10 @@ test: venv
 	if [ $$status -ne 0 ]; then echo "make test: FAILED (see above)"; fi; \
 	exit $$status
 
+# Hypothesis runs derandomised (profile "ci", tests/conftest.py): the same examples on every run, so
+# CI is reproducible; `HYPOTHESIS_PROFILE=thorough make unit` explores more.
 unit: venv
-	$(BIN)/pytest tests
+	HYPOTHESIS_PROFILE=$${HYPOTHESIS_PROFILE:-ci} $(BIN)/pytest tests
 
 # --nbval-lax: every cell must run without error; outputs are compared only for cells marked
 # "# NBVAL_CHECK_OUTPUT". --nbval-current-env: run the kernel with this venv's python whatever

@@ -60,8 +60,11 @@ def test_active_set_equals_direct_and_reference(seed, n):
     d = solve_problem(prob, con, method="direct")
     ref = _reference(prob, con)
     scale = 1 + np.linalg.norm(ref)
-    assert np.linalg.norm(a.rho - d.rho) <= 1e-5 * scale
-    assert np.linalg.norm(a.rho - ref) <= 1e-5 * scale
+    # The criterion decides: it is flat along an active cone, where rho itself is determined only to
+    # about sqrt(solver tolerance) (seed=24189, n=2: rho differs by 1.6e-5 while J agrees to 1e-9).
+    assert a.criterion <= prob.criterion(ref) * (1 + 1e-7) + 1e-9
+    assert np.linalg.norm(a.rho - d.rho) <= 1e-4 * scale
+    assert np.linalg.norm(a.rho - ref) <= 1e-4 * scale
     # feasible at every frequency, not only in the working set
     assert np.all(con.violation(a.rho) <= 1e-5 * con.bound)
     assert a.criterion <= d.criterion * (1 + 1e-6) + 1e-9
