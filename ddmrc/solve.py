@@ -38,7 +38,7 @@ try:
 except ImportError:                                   # optional: without it the BLAS default is kept
     _threadpool_limits = None
 
-__all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem"]
+__all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "smallest_bound"]
 
 
 @dataclass
@@ -354,10 +354,17 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
         lam = None if lam is None else lam[order]
 
     if status in ("infeasible", "infeasible_inaccurate"):
+        best = ""
+        if c.size * D.shape[1] <= 200_000:      # cheap enough: say how far from feasible the data are
+            try:
+                t, _ = smallest_bound(constraint, solver=solver)
+                best = f" The smallest max_k |Delta-hat(w_k)| this structure reaches on these data is {t:.4g}."
+            except Exception:  # noqa: BLE001 - the diagnosis is optional, the infeasibility is not
+                best = ""
         raise InfeasibleError(
             f"no controller in the structure satisfies the stability constraints {constraint.description} "
             f"|Delta-hat(w_k)| <= {bound.min():.4g} at the {c.size} constraint frequencies "
-            "(infeasible already for a subset of them). The stability condition delta(rho) < 1 cannot be met: "
+            f"(infeasible already for a subset of them).{best} The stability condition delta(rho) < 1 cannot be met: "
             "reconsider the reference model (or Ms) as in T §3.6.1, the controller structure, or delta_N.")
     if z is None or status not in ("optimal", "optimal_inaccurate"):
         raise SolverError(f"the conic solver {solver} returned status {status!r} on the stability-constrained "
@@ -374,3 +381,27 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
     if inaccurate:   # feasibility was checked above at every frequency; optimality only to the solver's accuracy
         status += ", solver accuracy reduced"
     return SolveOutcome(rho, status, problem.criterion(rho), active, it, W, time.perf_counter() - t0, lam)
+
+
+def smallest_bound(constraint, solver=None):
+    """The smallest ``t`` such that some ``rho`` gives ``|c_k - D_k rho| <= t`` at every frequency.
+
+    ``min_rho max_k |Delta-hat(w_k, rho)|``: the smallest ``delta_N`` for which the stability
+    constraint is feasible on these data (one SOCP through cvxpy).  Returns ``(t, rho)``.
+    """
+    import cvxpy as cp
+
+    c = np.asarray(constraint.c, dtype=complex)
+    D = np.asarray(constraint.D, dtype=complex)
+    rho = cp.Variable(D.shape[1])
+    t = cp.Variable()
+    re = np.real(c) - np.real(D) @ rho
+    im = np.imag(c) - np.imag(D) @ rho
+    prob = cp.Problem(cp.Minimize(t), [cp.SOC(cp.hstack([t] * c.size), cp.vstack([re, im]), axis=0)])
+    try:
+        prob.solve(solver=solver or "CLARABEL")
+    except cp.error.SolverError as e:
+        raise SolverError(f"the conic solver failed on min max |Delta-hat| ({e}).") from e
+    if t.value is None:
+        raise SolverError(f"the conic solver returned status {prob.status!r} on min max |Delta-hat|.")
+    return float(t.value), np.asarray(rho.value, dtype=float)

@@ -164,3 +164,15 @@ def test_other_solver_gives_the_same_answer():
     a = solve_problem(prob, con)
     s = solve_problem(prob, con, solver="SCS")
     np.testing.assert_allclose(s.rho, a.rho, atol=1e-3)
+
+
+def test_smallest_bound_and_infeasible_message():
+    from ddmrc.solve import smallest_bound
+    # |rho - 2| <= t and |rho + 2| <= t: smallest t = 2 at rho = 0
+    prob = LinearProblem(np.ones((3, 1)), np.zeros(3))
+    con = StabilityConstraint(np.array([2.0, -2.0]), np.array([[1.0], [1.0]]), np.array([0.5, 0.5]),
+                              np.array([0.1, 0.2]), "two disjoint discs")
+    t, rho = smallest_bound(con)
+    assert abs(t - 2.0) < 1e-6 and abs(rho[0]) < 1e-5
+    with pytest.raises(InfeasibleError, match="smallest max_k .* is 2"):
+        solve_problem(prob, con)
