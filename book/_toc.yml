@@ -11,6 +11,7 @@ parts:
       - file: book/ch03
         sections:
           - file: notebooks/ch03_delay
+          - file: notebooks/ch03_closed_loop
           - file: notebooks/ch03_flexible_transmission
   - caption: Reference
     chapters:

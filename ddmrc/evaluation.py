@@ -12,19 +12,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .systems import (
+    _polyval_q,
     _roots_q,
     as_tf,
     closed_loop,
     freqresp,
-    h2norm2,
-    hinfnorm,
     is_stabilizing,
     one_minus,
     polyadd,
     polymul,
     qcoeffs,
     remove_unit_roots,
-    unit_root_multiplicity,
 )
 
 __all__ = ["Evaluation", "evaluate", "criterion_J", "criterion_Jmr", "delta", "achieved"]
@@ -44,15 +42,51 @@ def _from_roots(lead, roots):
     return lead * np.real(np.poly(roots)) if len(roots) else np.array([float(lead)])
 
 
-def _cancel(num, den, tol=1e-7):
+def _unit_multiplicity(p, tol=1e-10):
+    """Number of factors ``1 - q^-1`` of ``p``, with a test strict enough for clustered roots.
+
+    :func:`ddmrc.systems.unit_root_multiplicity` accepts ``|p(1)| <= 1e-9 max|p| len(p)``; a product of
+    closed-loop polynomials with several poles near 1 (a slow closed loop around a double integrator)
+    has a small but nonzero value at 1 that passes that test, and deflating a root that is not there
+    corrupts the polynomial.  Here the remainder of each deflation must be below ``tol`` times
+    ``sum |p|``, the size of ``|p(e^{jw})|`` (a structural factor ``1 - q^-1`` leaves a rounding-level
+    remainder, ~1e-16 relative).
+    """
+    p = np.trim_zeros(np.asarray(p, dtype=float), "b")
+    if p.size == 0:
+        return 0
+    scale = np.abs(p).sum()
+    m = 0
+    while p.size > 1 and abs(p.sum()) <= tol * scale:
+        p = np.cumsum(p)[:-1]
+        m += 1
+    return m
+
+
+def _divide(p, f, tol=1e-10):
+    """Quotient of the q^-1 polynomial ``p`` by ``f`` (``f[0] = 1``), or None if ``f`` does not divide ``p``.
+
+    Long division in powers of z (``np.polydiv`` on the coefficients read as descending powers of z);
+    the remainder must be negligible relative to ``p``.
+    """
+    quo, rem = np.polydiv(p, f)
+    if rem.size and np.max(np.abs(rem)) > tol * np.max(np.abs(p)):
+        return None
+    return quo
+
+
+def _cancel(num, den, tol=1e-7, unit=True):
     """Cancel common factors of ``num/den``: exactly at q = 1, then numerically matching roots.
 
     Products such as ``(1 - Ms) G`` with an unstable plant contain the unstable poles of ``G`` in
     both polynomials (T §3.3: ``(1 - Ms) G`` is stable); without the cancellation the product would
-    look unstable.  Roots closer than ``tol`` (relative) are taken as common.
+    look unstable.  Roots closer than ``tol`` (relative) are taken as common.  The common factor is
+    divided out of both polynomials; the polynomials are not rebuilt from their computed roots, which
+    for clustered roots (poles near 1, resonances) are far less accurate than the coefficients.
     """
-    m = min(unit_root_multiplicity(num), unit_root_multiplicity(den))
-    num, den = remove_unit_roots(num, m), remove_unit_roots(den, m)
+    if unit:
+        m = min(_unit_multiplicity(num), _unit_multiplicity(den))
+        num, den = remove_unit_roots(num, m), remove_unit_roots(den, m)
     dn, pn = _split_delay(num)
     dd, pd = _split_delay(den)
     if not np.any(pn) or pn.size == 1 or pd.size == 1:
@@ -65,34 +99,83 @@ def _cancel(num, den, tol=1e-7):
         return num, den
     if not (np.all(np.isfinite(rn)) and np.all(np.isfinite(rd))):
         return num, den
-    rn, rd = list(rn), list(rd)
-    keep_d = []
+    rn = list(rn)
+    common = []
     for r in rd:
         if rn:
             dist = np.abs(np.asarray(rn) - r)
             i = int(np.argmin(dist))
             if dist[i] <= tol * max(1.0, abs(r)):
+                common.append(r)
                 rn.pop(i)
-                continue
-        keep_d.append(r)
-    if len(keep_d) == len(rd):
+    if not common:
+        return num, den
+    # a complex root is cancelled only with its conjugate, so that the common factor is real
+    common = np.asarray(common)
+    cplx = np.abs(common.imag) > 1e-12 * np.maximum(1.0, np.abs(common))
+    real = common[~cplx].real
+    upper = common[cplx & (common.imag > 0)]
+    lower = common[cplx & (common.imag < 0)]
+    pairs = [z for z in upper if lower.size and np.min(np.abs(lower - np.conj(z))) <= tol * max(1.0, abs(z))]
+    f = np.real(np.poly(np.concatenate([real, pairs, np.conj(pairs)]))) if (real.size or pairs) else None
+    if f is None:
+        return num, den
+    qn, qd = _divide(pn, f), _divide(pd, f)
+    if qn is None or qd is None:
         return num, den
     # rebuild; a common delay is cancelled too (q^-dn / q^-dd)
     c = min(dn, dd)
-    num = np.concatenate([np.zeros(dn - c), _from_roots(pn[0], rn)])
-    den = np.concatenate([np.zeros(dd - c), _from_roots(pd[0], keep_d)])
+    num = np.concatenate([np.zeros(dn - c), qn])
+    den = np.concatenate([np.zeros(dd - c), qd])
     return num, den
 
 
+def _strip_unit(p):
+    """``p = (1 - q^-1)^m p'``: returns ``(p', m)``."""
+    m = _unit_multiplicity(p)
+    return remove_unit_roots(p, m), m
+
+
+def _times_unit(p, k):
+    """``p (1 - q^-1)^k``."""
+    for _ in range(k):
+        p = np.convolve(p, [1.0, -1.0])
+    return p
+
+
 def _mul(*rats):
-    n = polymul(*[r[0] for r in rats])
-    d = polymul(*[r[1] for r in rats])
-    return _cancel(n, d)
+    # the factors 1 - q^-1 are counted on each factor (low degree, well conditioned) and cancelled
+    # exactly; a product of several polynomials with roots near 1 can look as if it had one at 1
+    e, ns, ds = 0, [], []
+    for num, den in rats:
+        num, mn = _strip_unit(num)
+        den, md = _strip_unit(den)
+        e += mn - md
+        ns.append(num)
+        ds.append(den)
+    n, d = _cancel(polymul(*ns), polymul(*ds), unit=False)
+    return (_times_unit(n, e), d) if e >= 0 else (n, _times_unit(d, -e))
 
 
 def _sub(a, b):
-    n = polyadd(polymul(a[0], b[1]), -polymul(b[0], a[1]))
-    return _cancel(n, polymul(a[1], b[1]))
+    a1, ka = _strip_unit(a[1])
+    b1, kb = _strip_unit(b[1])
+    k = max(ka, kb)
+    # common denominator: the larger one when it contains the other (e.g. Ms - K(1 - Ms)G, both over the
+    # closed-loop polynomial), else the product; a product of two copies of a polynomial with clustered
+    # roots is ill conditioned, and numerical root matching does not find the copies' roots equal
+    qb = _divide(b1, a1) if b1.size >= a1.size else None
+    qa = _divide(a1, b1) if qb is None and a1.size >= b1.size else None
+    if qb is not None:
+        fa, fb, d = qb, np.ones(1), b1
+    elif qa is not None:
+        fa, fb, d = np.ones(1), qa, a1
+    else:
+        fa, fb, d = b1, a1, polymul(a1, b1)
+    n = polyadd(polymul(a[0], _times_unit(fa, k - kb)), -polymul(b[0], _times_unit(fb, k - ka)))
+    n, d = _cancel(n, d, unit=False)
+    m = min(_unit_multiplicity(n), k)
+    return remove_unit_roots(n, m), _times_unit(d, k - m)
 
 
 def _stable_den(d):
@@ -110,41 +193,123 @@ def _delta_tf(Ms, G, K):
     return _sub(ms, _mul(_rat(K, name="K"), one, _rat(G, name="G")))
 
 
+def _factor_resp(rats, w):
+    """Frequency response of the product of the rational factors ``rats`` at ``w`` (rad/sample).
+
+    Each factor is evaluated on its own (low degree, well conditioned), its factors ``1 - q^-1``
+    counted and cancelled exactly across factors; the polynomial product, whose coefficients are
+    ill conditioned when many roots cluster near 1 (slow closed loops around integrators, repeated
+    controller poles), is never formed.  Returns ``(H, e)`` with ``e`` the net power of
+    ``1 - q^-1`` (``e < 0``: a pole at 1 remains and ``H`` is infinite at DC).
+    """
+    w = np.asarray(w, dtype=float)
+    H = np.ones(w.shape, dtype=complex)
+    e = 0
+    for num, den in rats:
+        num, mn = _strip_unit(num)
+        den, md = _strip_unit(den)
+        e += mn - md
+        H *= _polyval_q(num, w) / _polyval_q(den, w)
+    if e:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            H *= (1 - np.exp(-1j * w)) ** e
+    return H, e
+
+
+def _h2_fn(fun, n=1 << 16):
+    """Squared H2 norm of a stable system given by its frequency-response function (rectangle rule)."""
+    w = 2 * np.pi * np.arange(n) / n
+    return float(np.mean(np.abs(fun(w)) ** 2))
+
+
+def _hinf_fn(fun, n=1 << 14):
+    """H-infinity norm and peak frequency of a stable system given by its frequency-response function."""
+    from scipy.optimize import minimize_scalar
+
+    w = np.linspace(0, np.pi, n)
+    mag = np.abs(fun(w))
+    i = int(np.argmax(mag))
+    lo, hi = w[max(i - 1, 0)], w[min(i + 1, n - 1)]
+    res = minimize_scalar(lambda x: -float(np.abs(fun(np.array([x])))[0]), bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-12})
+    if -res.fun > mag[i]:
+        return float(-res.fun), float(res.x)
+    return float(mag[i]), float(w[i])
+
+
 def criterion_J(G, M, K, F=None):
     """Approximate model reference criterion (2.6) ``||F(1 - M)(M - K(1 - M)G)||_2^2``.
 
     ``inf`` when the error filter is unstable (e.g. an integrator in ``K`` without a zero of
-    ``1 - M`` at 1).
+    ``1 - M`` at 1).  The value is computed from the factors' frequency responses (see
+    :func:`_factor_resp`), stability from the cancelled transfer function.
     """
     m = _rat(M, name="M")
     one = one_minus(*m)
-    err = _sub(m, _mul(_rat(K, name="K"), one, _rat(G, name="G")))
+    k, g = _rat(K, name="K"), _rat(G, name="G")
+    err = _sub(m, _mul(k, one, g))
     f = (np.ones(1), np.ones(1)) if F is None else _rat(F, name="F")
     n, d = _mul(f, one, err)
     if not _stable_den(d):
         return np.inf
-    return h2norm2(n, d)
+
+    def fun(w):
+        return _factor_resp([f, one, m], w)[0] - _factor_resp([f, one, one, k, g], w)[0]
+    return _h2_fn(fun)
 
 
 def criterion_Jmr(G, M, K, F=None):
     """Model reference criterion (2.1) ``||F(M - KG/(1 + KG))||_2^2`` (``inf`` if ``K`` does not stabilise ``G``)."""
     if not is_stabilizing(G, K):
         return np.inf
-    T, _ = closed_loop(as_tf(G), as_tf(K))
+    (bg, ag), (bk, ak) = _rat(G, name="G"), _rat(K, name="K")
+    m = _rat(M, name="M")
     f = (np.ones(1), np.ones(1)) if F is None else _rat(F, name="F")
-    n, d = _mul(f, _sub(_rat(M, name="M"), qcoeffs(T)))
-    return h2norm2(n, d)
+
+    def fun(w):
+        L_num = _polyval_q(bg, w) * _polyval_q(bk, w)
+        T = L_num / (_polyval_q(ag, w) * _polyval_q(ak, w) + L_num)
+        return _factor_resp([f], w)[0] * (_factor_resp([m], w)[0] - T)
+    return _h2_fn(fun)
+
+
+def _delta_stable(ms, k, one, g, tol=1e-7):
+    """Condition 1 of Theorem 3.1, ``Delta = Ms - K (1 - Ms) G`` stable, checked factor by factor.
+
+    The poles of ``Delta`` are among those of ``Ms``, ``K`` and ``G``.  ``Ms`` must be stable; poles of ``K``
+    and ``G`` at 1 must be cancelled by zeros of ``1 - Ms`` at 1 (counted on each factor); other poles of
+    ``K`` or ``G`` on or outside the unit circle must be zeros of ``1 - Ms`` (T §3.3: ``(1 - Ms) G`` is
+    stable for the closed loop of a stabilising controller).  Root finding on the product polynomial,
+    whose roots cluster near 1 for slow loops around integrators or repeated controller poles, is avoided.
+    """
+    if not _stable_den(ms[1]):
+        return False
+    onum, m1 = _strip_unit(one[0])
+    kd, mk = _strip_unit(k[1])
+    gd, mg = _strip_unit(g[1])
+    if m1 < mk + mg:
+        return False
+    scale = np.abs(onum).sum()
+    for d in (kd, gd):
+        r = _roots_q(d)
+        for z in r[np.abs(r) >= 1 - 1e-10]:
+            if abs(np.polyval(onum[::-1], 1 / z)) > tol * scale:     # 1 - Ms(q^-1 = 1/z), |1/z| <= 1
+                return False
+    return True
 
 
 def delta(Ms, G, K, n=1 << 14):
     """``delta = ||Ms - K(1 - Ms)G||_inf`` of Theorem 3.1 and the peak frequency (rad/sample).
 
-    Returns ``(inf, nan)`` if ``Delta`` is unstable (Condition 1 of Theorem 3.1 fails).
+    Returns ``(inf, nan)`` if ``Delta`` is unstable (Condition 1 of Theorem 3.1 fails).  Stability and
+    the norm are both computed factor by factor (see :func:`_delta_stable`, :func:`_factor_resp`).
     """
-    num, den = _delta_tf(Ms, G, K)
-    if not _stable_den(den):
+    ms = _rat(Ms, name="Ms")
+    k, one, g = _rat(K, name="K"), one_minus(*ms), _rat(G, name="G")
+    if not _delta_stable(ms, k, one, g):
         return np.inf, np.nan
-    return hinfnorm((num, den), n)
+    rats = [k, one, g]
+    return _hinf_fn(lambda w: _factor_resp([ms], w)[0] - _factor_resp(rats, w)[0], n)
 
 
 def achieved(G, K, w):

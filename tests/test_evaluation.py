@@ -142,3 +142,25 @@ def test_evaluate_defaults_and_repr():
     # Ms: the stability measure uses it, the criteria use M
     ev2 = evaluation.evaluate(G, M, K(-0.5), Ms=benchmarks.delay_reference(c=0.95))
     assert ev2.delta < ev.delta and ev2.J == ev.J
+
+
+def test_delta_and_criteria_accurate_with_poles_clustered_near_one():
+    # double integrator with a resonance in a slow closed loop: the closed-loop polynomial has several roots near
+    # q = 1, and a product of such polynomials looks as if it had a root at 1; evaluation must not cancel one
+    Gd = ddmrc.qtf([0, 0.01370633, -0.01209745, -0.01249601, 0.01329912],
+                   np.convolve(np.convolve([1, -1], [1, -1]), [1.0, -1.72924665, 0.97044553]), 1e-3)
+    Ks = ddmrc.qtf([0.1168932, -0.1161165], [1.0, -0.94174757], 1e-3)
+    Ms = control.feedback(Ks * Gd, 1)
+    Kf = ddmrc.qtf([3.0, -5.0, 2.5], [1.0], 1e-3)
+    Kl = structures.laguerre(6, 0.9, Ts=1e-3).controller([0.33, -0.2, 0.1, 0.05, -0.02, 0.01])
+    w = np.linspace(2e-3, np.pi, 20001)
+    for Kn in (Kf, Kl):
+        D = tf_response(Ms, w) - tf_response(Kn, w) * tf_response(Gd, w) * (1 - tf_response(Ms, w))
+        dc = abs(1 - tf_response(Kn, np.zeros(1))[0] / tf_response(Ks, np.zeros(1))[0])   # Delta(1) = 1 - K(1)/Ks(1)
+        d, _ = evaluation.delta(Ms, Gd, Kn)
+        assert np.isclose(d, max(np.abs(D).max(), dc), rtol=1e-4)
+    Mr = ddmrc.qtf([0, 0.0975412, -0.0951626], [1.0, -1.9024589, 0.9048374], 1e-3)
+    if ddmrc.systems.is_stabilizing(Gd, Kl):
+        T = tf_response(control.feedback(Kl * Gd, 1), WD)
+        Jmr = np.mean(np.abs(tf_response(Mr, WD) - T) ** 2)     # rectangle rule on [0, pi] = mean on the circle
+        assert np.isclose(evaluation.criterion_Jmr(Gd, Mr, Kl), Jmr, rtol=1e-3)
