@@ -11,8 +11,8 @@ parts:
       - file: book/ch03
         sections:
           - file: notebooks/ch03_delay
-          - file: notebooks/ch03_closed_loop
           - file: notebooks/ch03_flexible_transmission
+          - file: notebooks/ch03_closed_loop
   - caption: Reference
     chapters:
       - file: book/api
