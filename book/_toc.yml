@@ -13,6 +13,7 @@ parts:
           - file: notebooks/ch03_delay
           - file: notebooks/ch03_flexible_transmission
           - file: notebooks/ch03_closed_loop
+          - file: notebooks/ch03_finite_data
   - caption: Reference
     chapters:
       - file: book/api

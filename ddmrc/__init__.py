@@ -9,6 +9,7 @@ The public names are re-exported here; each is documented in its module.
 """
 
 from . import (
+               bounds,
                correlation,
                data,
                evaluation,
@@ -32,6 +33,6 @@ from .vrft import vrft
 
 __all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
-           "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data"]
+           "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds"]
 
 __version__ = "0.1.0"
