@@ -35,7 +35,10 @@ def default_lines(X, n_int_excluded=False, min_excitation=0.1):
     ``k >= 1`` (so that a multisine on a few lines keeps only its strong lines).  For a PRBS this drops
     the DC line only: there ``|R_0|^2`` is ``Np + 1`` times smaller than at the other lines, so the
     estimate ``Delta-hat(1) = E_0 / R_0`` is about ``Np`` times noisier and a constraint at DC mostly
-    constrains noise.  Pass ``frequencies`` explicitly to include it.  With ``n_int_excluded`` the
+    constrains noise.  Pass ``frequencies`` explicitly to include it.  Do so in the closed-loop
+    scheme (3.19) on an integrating loop with a controller structure without integrator: there
+    ``1 - Ms`` vanishes at DC, so the DC estimate is free of noise, and it carries the binding
+    condition ``|1 - K(1)/Ks(1)| <= delta_N`` (notebooks/ch03_closed_loop).  With ``n_int_excluded`` the
     DC line is always left out (the closed-loop error (3.19) has ``K(rho)`` unbounded at DC when
     the structure has an integrator).
     """
