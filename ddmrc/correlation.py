@@ -26,10 +26,10 @@ import numpy as np
 
 from .data import Experiment
 from .exceptions import InputError, InputTypeError
-from .results import TuningResult
+from .results import tuning_result
 from .signals import windowed_spectrum
 from .solve import LinearProblem, solve_problem
-from .stability import solve_circulant_lmi, stability_constraint
+from .stability import check_delta_N, solve_circulant_lmi, stability_constraint
 from .structures import Structure
 from .systems import _polyval_q, as_tf, check_model, one_minus, qcoeffs
 
@@ -251,10 +251,7 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
                              "input `u2` in the Experiment; pass u1= or u2= when building it.")
         if not want and experiment.closed_loop:
             raise InputError("scheme='open-loop' was asked for closed-loop data (the Experiment has u1/u2).")
-    if delta_N is not None and (isinstance(delta_N, (str, bytes, bool)) or not np.isscalar(delta_N)):
-        raise InputTypeError(f"`delta_N` must be a number in (0, 1) or None, got {type(delta_N).__name__}.")
-    if delta_N is not None and not (0 < delta_N < 1):
-        raise InputError(f"`delta_N` must lie in (0, 1) (Theorem 3.1), got {delta_N!r}.")
+    delta_N = check_delta_N(delta_N)
     if form not in ("dft", "lmi"):
         raise InputError(f"`form` must be 'dft' or 'lmi', got {form!r}.")
     prob, lags, lname = correlation_problem(experiment, M, structure, l1=l1, F=F, instruments=instruments,
@@ -270,15 +267,10 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
     else:
         out = solve_problem(prob, con if delta_N is not None else None, method=method, solver=solver)
     t2 = time.perf_counter()
-    Dh = con.values(out.rho)
     if delta_N is not None and form == "lmi":
-        out.active = np.abs(Dh) >= delta_N * (1 - 1e-5)
-    return TuningResult(
-        rho=out.rho, controller=structure.controller(out.rho, experiment.Ts), status=out.status,
-        criterion=out.criterion, delta_hat=float(np.max(np.abs(Dh))), active=out.active,
-        solve_time=out.solve_time, frequencies=con.w, Delta_hat=Dh, delta_N=delta_N, structure=structure,
-        method="CbT " + ("closed loop" if experiment.closed_loop else "open loop")
-        + (", periodic" if experiment.periodic else ""),
-        timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
-        info={"lags": lags, "L": lname, "iterations": out.iterations, "working_set": out.working_set,
-              "constraint": con.description, "problem": prob, "form": form})
+        out.active = np.abs(con.values(out.rho)) >= delta_N * (1 - 1e-5)
+    method_name = ("CbT " + ("closed loop" if experiment.closed_loop else "open loop")
+                   + (", periodic" if experiment.periodic else ""))
+    return tuning_result(out, con, structure, experiment.Ts, delta_N=delta_N, method=method_name,
+                         timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
+                         info={"lags": lags, "L": lname, "problem": prob, "form": form})

@@ -4,7 +4,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TuningResult"]
+__all__ = ["TuningResult", "tuning_result"]
 
 
 @dataclass
@@ -100,3 +100,20 @@ class TuningResult:
         ax.set_ylabel("magnitude")
         ax.legend(frameon=False)
         return ax
+
+
+def tuning_result(out, constraint, structure, Ts, *, delta_N, method, timings, info=None):
+    """Assemble a :class:`TuningResult` from a solver outcome and the stability-constraint estimate.
+
+    ``out`` is a :class:`~ddmrc.solve.SolveOutcome`; ``constraint`` the
+    :class:`~ddmrc.solve.StabilityConstraint` (``Delta-hat`` is reported also for unconstrained designs).
+    Shared by every linear-in-rho estimator (CbT, VRFT, ...).
+    """
+    Dh = constraint.values(out.rho)
+    extra = {"constraint": constraint.description, "iterations": out.iterations, "working_set": out.working_set}
+    extra.update(info or {})
+    return TuningResult(
+        rho=out.rho, controller=structure.controller(out.rho, Ts), status=out.status, criterion=out.criterion,
+        delta_hat=float(np.max(np.abs(Dh))), active=out.active, solve_time=out.solve_time,
+        frequencies=constraint.w, Delta_hat=Dh, delta_N=delta_N, structure=structure, method=method,
+        timings=timings, info=extra)

@@ -23,8 +23,19 @@ from .solve import StabilityConstraint
 from .systems import _polyval_q, check_model, lsim, one_minus, unit_root_multiplicity
 
 __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
-           "solve_circulant_lmi", "lmi_memory_bytes",
-           "default_lines"]
+           "solve_circulant_lmi", "lmi_memory_bytes", "default_lines", "check_delta_N"]
+
+
+def check_delta_N(delta_N):
+    """Validate the bound of Theorem 3.1: ``None`` (unconstrained) or a number in (0, 1)."""
+    from .exceptions import InputTypeError
+    if delta_N is None:
+        return None
+    if isinstance(delta_N, (str, bytes, bool)) or not np.isscalar(delta_N):
+        raise InputTypeError(f"`delta_N` must be a number in (0, 1) or None, got {type(delta_N).__name__}.")
+    if not (0 < delta_N < 1):
+        raise InputError(f"`delta_N` must lie in (0, 1) (Theorem 3.1), got {delta_N!r}.")
+    return float(delta_N)
 
 
 def default_lines(X, n_int_excluded=False, min_excitation=0.1):

@@ -27,9 +27,9 @@ from scipy.signal import lfilter
 
 from .data import Experiment
 from .exceptions import InputError, InputTypeError
-from .results import TuningResult
+from .results import tuning_result
 from .solve import LinearProblem, solve_problem
-from .stability import stability_constraint
+from .stability import check_delta_N, stability_constraint
 from .structures import Structure
 from .systems import _polyval_q, as_tf, check_model, one_minus, qcoeffs
 
@@ -175,10 +175,7 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
     ``||(1/N) Z^T (s - Phi rho)||^2``, whose unconstrained minimiser is the IV estimate (5.7).
     """
     t0 = time.perf_counter()
-    if delta_N is not None and (isinstance(delta_N, (str, bytes, bool)) or not np.isscalar(delta_N)):
-        raise InputTypeError(f"`delta_N` must be a number in (0, 1) or None, got {type(delta_N).__name__}.")
-    if delta_N is not None and not (0 < delta_N < 1):
-        raise InputError(f"`delta_N` must lie in (0, 1) (Theorem 3.1), got {delta_N!r}.")
+    delta_N = check_delta_N(delta_N)
     prob, kind = vrft_problem(experiment, M, structure, L=L, instrument_experiment=instrument_experiment,
                               model=model, cyclic=cyclic)
     both = _combined(experiment, instrument_experiment)
@@ -189,10 +186,5 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
     t1 = time.perf_counter()
     out = solve_problem(prob, con if delta_N is not None else None, solver=solver, method=method)
     t2 = time.perf_counter()
-    Dh = con.values(out.rho)
-    return TuningResult(
-        rho=out.rho, controller=structure.controller(out.rho, experiment.Ts), status=out.status,
-        criterion=out.criterion, delta_hat=float(np.max(np.abs(Dh))), active=out.active, solve_time=out.solve_time,
-        frequencies=con.w, Delta_hat=Dh, delta_N=delta_N, structure=structure, method="VRFT " + kind,
-        timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
-        info={"constraint": con.description, "problem": prob, "iterations": out.iterations})
+    return tuning_result(out, con, structure, experiment.Ts, delta_N=delta_N, method="VRFT " + kind,
+                         timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0}, info={"problem": prob})
