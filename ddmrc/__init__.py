@@ -23,16 +23,19 @@ from . import (
                stability,
                structures,
                systems,
+               validation,
 )
 from .correlation import cbt
 from .data import Experiment
 from .exceptions import DDMRCError, InfeasibleError, InputError, InputTypeError, SolverError
 from .results import TuningResult
 from .systems import qtf
+from .validation import validate
 from .vrft import vrft
 
 __all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
-           "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds"]
+           "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds",
+           "validate", "validation"]
 
 __version__ = "0.1.0"
