@@ -14,6 +14,11 @@ parts:
           - file: notebooks/ch03_flexible_transmission
           - file: notebooks/ch03_closed_loop
           - file: notebooks/ch03_finite_data
+  - caption: "Chapter 4: Data-driven stability test"
+    chapters:
+      - file: book/ch04
+        sections:
+          - file: notebooks/ch04_stability_test
   - caption: Reference
     chapters:
       - file: book/api
