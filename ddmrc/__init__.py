@@ -20,6 +20,7 @@ from . import (
                montecarlo,
                plants,
                plotting,
+               report,
                results,
                signals,
                solve,
@@ -44,6 +45,6 @@ __all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "In
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
            "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds",
            "validate", "validation", "eiv", "pem", "inverse_controller", "box_jenkins", "model_based", "fir_model",
-           "identification", "modelbased", "accuracy", "ift", "IFTResult"]
+           "identification", "modelbased", "accuracy", "ift", "IFTResult", "report"]
 
 __version__ = "0.1.0"
