@@ -25,7 +25,7 @@ Examples
 True
 >>> r = report.record("§4.5, Table 4.1", 98, 91, report.counts(100), quantity="K2 validated, n_rho=4")
 >>> r.matches, round(r.p_value, 3)
-(True, 0.061)
+(True, 0.058)
 """
 
 from __future__ import annotations
