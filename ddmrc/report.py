@@ -611,11 +611,14 @@ def load_records(directory):
 # --------------------------------------------------------------------------------------------
 #: The FAMMDD paper's paragraph of REPRODUCTION.md, split into its figures.
 _P_ITEMS = [
-    ("P Fig 7", "FIR 1500 with constraints delta_N = 0.9 (and Laguerre 30)", "constraints active only at very low frequencies"),
+    ("P Fig 7", "FIR 1500 with constraints delta_N = 0.9 (and Laguerre 30)",
+     "constraints active only at very low frequencies"),
     ("P Fig 8", "Laguerre 30 with constraints", "close to the constrained FIR"),
-    ("P Fig 9-11", "K1 with constraints", "constraints active at low frequency, gain limited there, response slightly slower than M1"),
+    ("P Fig 9-11", "K1 with constraints",
+     "constraints active at low frequency, gain limited there, response slightly slower than M1"),
     ("P Fig 12-14", "K2 and K_ls", "J^_mr(K2) < J^_mr(K_ls), difference about 3.4%"),
-    ("P windsurfing", "raise the bandwidth step by step (M1 then M2), each design on data from the previous controller", "each step stabilising"),
+    ("P windsurfing", "raise the bandwidth step by step (M1 then M2), each design on data from the previous "
+     "controller", "each step stabilising"),
 ]
 
 
@@ -648,8 +651,9 @@ def parse_items(text):
                     items.append({"item": name, "source": "P", "section": section, "what": what, "target": target})
             if in_b:
                 items.append({"item": "B methods", "source": "B", "section": section,
-                              "what": "IFT gradient experiments (1-DOF, 2-DOF), Gauss-Newton and BFGS, masks and time "
-                                      "weights, HFS scheme, IFT on a nonlinear system", "target": "as library functions"})
+                              "what": "IFT gradient experiments (1-DOF, 2-DOF), Gauss-Newton and BFGS, masks and "
+                                      "time weights, HFS scheme, IFT on a nonlinear system",
+                              "target": "as library functions"})
             continue
         if s.startswith("|") and section and section.startswith("Chapter"):
             cells = [c.strip() for c in s.strip("|").split("|")]

@@ -1,0 +1,149 @@
+"""ddmrc.report: comparisons, expected outcomes, files, and the item list of REPRODUCTION.md."""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ddmrc import report
+from ddmrc.exceptions import InputError, InputTypeError
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "REPRODUCTION.md"
+
+
+@pytest.fixture(autouse=True)
+def _memory_session(monkeypatch, tmp_path):
+    """Each test writes into its own folder (never into the book's _build/reproduction)."""
+    monkeypatch.setenv("DDMRC_REPORT_DIR", str(tmp_path / "rec"))
+    monkeypatch.chdir(ROOT)
+    report.start("test_nb")
+    yield
+
+
+def test_absolute_tolerance_half_unit_of_last_digit():
+    assert report.record("§3.6.1", -2.6667, -2.67, 0.005).matches
+    with pytest.raises(report.ReproductionError, match="does not match"):
+        report.record("§3.6.1", -2.60, -2.67, 0.005)
+
+
+def test_relative_and_interval_and_se():
+    assert report.record("Fig 2.9", 152.0, None, report.interval(140, 170), unit="rad/s").matches
+    with pytest.raises(report.ReproductionError):
+        report.record("Fig 2.9", 120.0, None, report.interval(140, 170))
+    assert report.record("Table 5.1", 0.0125, 0.0124, report.rel(0.02)).matches
+    r = report.record("Table 5.1", 0.0130, 0.0124, report.se(0.0003))
+    assert r.matches and "2.00 se" in r.detail
+    with pytest.raises(report.ReproductionError):
+        report.record("Table 5.1", 0.0134, 0.0124, report.se(0.0003))
+
+
+def test_counts_use_fisher_exact_test():
+    from scipy.stats import fisher_exact
+
+    r = report.record("§4.5, Table 4.1", 98, 91, report.counts(100))
+    assert r.p_value == pytest.approx(fisher_exact([[98, 2], [91, 9]])[1])
+    assert r.matches
+    with pytest.raises(report.ReproductionError):
+        report.record("§4.5, Table 4.1", 2, 100, report.counts(100))
+    with pytest.raises(InputError, match="counts must lie"):
+        report.record("§4.5, Table 4.1", 101, 100, report.counts(100))
+
+
+def test_claims_and_arrays():
+    assert report.record("§3.6.2, Fig 3.2", True, True).matches
+    assert report.record("§3.6.2, Fig 3.2", np.bool_(True), True).matches
+    with pytest.raises(report.ReproductionError):
+        report.record("§3.6.2, Fig 3.2", False, True)
+    assert report.record("B §5.5", np.array([1.0, 2.0]), [1.001, 2.0], 0.01).matches
+    assert not report.record("B §5.5", np.nan, 1.0, 0.1, expect="differ", why="nan").matches
+
+
+def test_expect_differ_needs_why_and_fails_when_it_matches():
+    with pytest.raises(InputError, match="why"):
+        report.record("Table 5.2", 1.0, 2.0, 0.1, expect="differ")
+    r = report.record("Table 5.2", 1.0, 2.0, 0.1, expect="differ", why="scale")
+    assert r.status == "differs"
+    with pytest.raises(report.ReproductionError, match="now matches"):
+        report.record("Table 5.2", 2.0, 2.0, 0.1, expect="differ", why="scale")
+
+
+def test_bad_arguments_name_the_argument():
+    with pytest.raises(InputError, match="expect"):
+        report.record("Table 5.2", 1, 1, expect="maybe")
+    with pytest.raises(InputTypeError, match="tolerance"):
+        report.record("Table 5.2", 1, 1, "loose")
+    with pytest.raises(InputError, match="tolerance"):
+        report.record("Table 5.2", 1, 1, -1.0)
+    with pytest.raises(InputError, match="needs the published value"):
+        report.record("Table 5.2", 1.0, None, 0.1)
+    with pytest.raises(InputError, match="did you mean 'Table 5.1'"):
+        report.record("Tabel 5.1", 1, 1)
+    with pytest.raises(InputError, match="notebook"):
+        report.start("../evil")
+    with pytest.raises(InputError):
+        report.interval(2, 1)
+
+
+def test_records_are_written_and_restart_discards(tmp_path):
+    report.record("§3.6.1", -2.6667, -2.67, 0.005, quantity="K")
+    path = tmp_path / "rec" / "test_nb.json"
+    data = json.loads(path.read_text())
+    assert data["notebook"] == "test_nb"
+    assert [r["quantity"] for r in data["records"]] == ["K"]
+    assert data["records"][0]["status"] == "matches"
+    assert data["records"][0]["tolerance_text"].startswith("±")
+    report.start("test_nb")
+    assert json.loads(path.read_text())["records"] == []
+    assert report.load_records(tmp_path / "rec")[0]["notebook"] == "test_nb"
+
+
+def test_figure_saved(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1])
+    p = report.figure("§3.6.2, Fig 3.2", fig, "T Fig. 3.2", "controllers' magnitude")
+    plt.close(fig)
+    assert p.is_file()
+    assert report.session()["figures"][0]["file"] == f"figures/{p.name}"
+
+
+def test_in_memory_without_book(monkeypatch, tmp_path):
+    monkeypatch.delenv("DDMRC_REPORT_DIR")
+    monkeypatch.chdir(tmp_path)
+    assert report.start("nb") is None
+    assert report.record("anything", 1, 1).matches  # no item list outside the book: not checked
+
+
+def test_items_cover_every_row_of_reproduction_md():
+    text = (ROOT / report.ITEMS_FILE).read_text()
+    names = [i["item"] for i in report.parse_items(text)]
+    assert len(names) == len(set(names))
+    rows = [line.split("|")[1].strip() for line in text.splitlines()
+            if line.startswith("| ") and not line.startswith("| item") and not line.startswith("|---")]
+    assert rows and set(rows) <= set(names)
+    bullets = [line[2:].split(":")[0] for line in text.splitlines() if line.startswith("- §")]
+    assert {f"B {b}" for b in bullets} <= set(names)
+    assert {"P Fig 7", "P Fig 12-14", "B methods"} <= set(names)
+
+
+@pytest.mark.skipif(not SHARED.is_file(), reason="../shared/REPRODUCTION.md not beside this checkout")
+def test_book_copy_equals_project_reproduction_list():
+    assert (ROOT / report.ITEMS_FILE).read_text() == SHARED.read_text()
+
+
+def test_notebooks_record_only_known_items_and_start_their_own_session():
+    known = {i["item"] for i in report.items(ROOT)}
+    pat = re.compile(r"report\.(?:record|figure)\(\s*(['\"])(.+?)\1")
+    for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        src = "\n".join("".join(c["source"]) for c in json.loads(nb.read_text())["cells"] if c["cell_type"] == "code")
+        used = {m.group(2) for m in pat.finditer(src)}
+        assert used <= known, f"{nb.name}: unknown items {sorted(used - known)}"
+        if "report.record" in src or "report.figure" in src:
+            assert f'report.start("{nb.stem}")' in src or f"report.start('{nb.stem}')" in src, nb.name
