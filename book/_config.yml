@@ -79,6 +79,8 @@ latex:
 
 sphinx:
   extra_extensions:
+    # The generated "Reproduction status" and "Figures side by side" pages (ddmrc/sphinxext.py).
+    - ddmrc.sphinxext
     - sphinx.ext.autodoc
     - sphinx.ext.autosummary
     - sphinx.ext.napoleon
@@ -110,5 +112,8 @@ sphinx:
     # Never fetch anything at build time.
     nb_ipywidgets_js: {}
     html_show_sourcelink: false
+    # Styles of the generated reproduction pages (paths relative to the repository root).
+    html_static_path: ["book/_static"]
+    html_css_files: ["ddmrc.css"]
     # suppress_warnings: keep empty unless a warning comes from code that is not ours; say why.
     suppress_warnings: []

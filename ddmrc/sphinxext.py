@@ -1,4 +1,6 @@
-"""Sphinx extension of the ddmrc book: pages generated from the notebooks' reproduction records.
+"""Sphinx extension: pages generated from reproduction records (:mod:`ddmrc.report`).
+
+Add ``ddmrc.sphinxext`` to the Sphinx extensions (the book does, in ``book/_config.yml``).
 
 Directives
 ----------
@@ -26,6 +28,8 @@ from docutils.parsers.rst import Directive
 from sphinx.addnodes import pending_xref
 from sphinx.util import logging
 
+__all__ = ["setup"]
+
 logger = logging.getLogger(__name__)
 
 GENERATED_DIRECTIVES = ("reproduction-status", "reproduction-figures")
@@ -34,7 +38,7 @@ STATUS_TEXT = {"matches": "✔ matches", "differs": "✘ differs", "missing": "�
 
 
 def _report():
-    from ddmrc import report  # the book is built in the environment that has ddmrc
+    from . import report
 
     return report
 
@@ -242,6 +246,22 @@ def _always_reread(app, env, added, changed, removed):
 
 
 def setup(app):
+    """Register the directives, the ``ddmrc_report_dir`` setting and the reading order.
+
+    Parameters
+    ----------
+    app : sphinx.application.Sphinx
+
+    Returns
+    -------
+    dict
+        Extension metadata (not parallel-read safe: the generated pages must be read last).
+
+    Notes
+    -----
+    Not in T: book infrastructure.  ``ddmrc_report_dir`` (default ``"_build/reproduction"``, relative
+    to the source folder) is where :func:`ddmrc.report.start` writes by default.
+    """
     app.add_config_value("ddmrc_report_dir", "_build/reproduction", "env")
     app.add_directive("reproduction-status", ReproductionStatus)
     app.add_directive("reproduction-figures", ReproductionFigures)
