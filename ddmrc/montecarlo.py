@@ -7,8 +7,10 @@ unchanged); a tqdm bar shows progress.  :func:`memory` gives a joblib cache for 
 simulations.
 """
 
+from contextlib import nullcontext
+
 import numpy as np
-from joblib import Memory, Parallel, delayed
+from joblib import Memory, Parallel, delayed, parallel_config
 
 from .exceptions import InputError
 
@@ -20,41 +22,92 @@ def child_seed(seed, i, n_runs=None):
     return np.random.SeedSequence(seed).spawn(i + 1)[i]
 
 
-def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=None, **kwargs):
+def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=None, backend_params=None,
+        **kwargs):
     """Run ``fn(seed_sequence, *args, **kwargs)`` for ``n_runs`` independent seeds.
 
     Parameters
     ----------
     fn : callable
         Takes a :class:`numpy.random.SeedSequence` first (make a generator with
-        ``np.random.default_rng(ss)``).  Must be picklable for ``n_jobs != 1``.
+        ``np.random.default_rng(ss)``).  Must be picklable for ``n_jobs != 1`` (a module-level
+        function; joblib and Dask also pickle closures by value with cloudpickle).
     n_runs : int
+        Number of runs.
+    *args
+        Passed to ``fn`` after the seed sequence.
     seed : int
         Root seed, fixed before looking at any result.
     n_jobs : int
-        joblib workers (1: in process; -1: all cores).
+        Parallel workers (1: in process; -1: all cores, or all workers of a Dask cluster).
     progress : bool
         Show a tqdm progress bar.
     desc : str, optional
         Label of the progress bar.
-    backend : str, optional
-        joblib backend.
+    backend : str or distributed.Client, optional
+        joblib backend: ``None`` (processes on this machine, joblib's default ``"loky"``),
+        ``"threading"``, ``"dask"`` (the current ``distributed.Client``, or the one in
+        ``backend_params={"client": ...}``), ``"ray"`` (after ``ray.util.joblib.register_ray()``), or a
+        ``distributed.Client`` itself, which means ``"dask"`` with that client.  Any backend gives the
+        same results for the same ``seed``.
+    backend_params : dict, optional
+        Keyword arguments of the joblib backend (e.g. ``{"client": client}`` for Dask).
+    **kwargs
+        Passed to ``fn``.
 
     Returns
     -------
     list
         The ``n_runs`` results, in run order.
+
+    Raises
+    ------
+    InputError
+        If ``n_runs`` is not a positive integer, or ``backend="dask"`` finds no Dask client.
+
+    Notes
+    -----
+    Not in T: the thesis's Monte Carlo studies (e.g. T §3.6.2, Table 4.1, Tables 5.1-5.3) are
+    sets of independent realisations.  Run ``i`` always gets child ``i`` of
+    ``SeedSequence(seed)`` and results are returned in run order, so results depend on ``seed``
+    only, never on the backend, the number of workers or the order in which runs finish.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> out = run(lambda ss: np.random.default_rng(ss).normal(), 3, seed=0, progress=False)
+    >>> len(out)
+    3
     """
     if int(n_runs) != n_runs or n_runs < 1:
         raise InputError(f"`n_runs` must be a positive integer, got {n_runs!r}.")
     seeds = np.random.SeedSequence(seed).spawn(int(n_runs))
-    if n_jobs == 1:
-        it = (fn(s, *args, **kwargs) for s in seeds)
-    else:
-        par = Parallel(n_jobs=n_jobs, backend=backend, return_as="generator")
-        it = par(delayed(fn)(s, *args, **kwargs) for s in seeds)
+    params = dict(backend_params or {})
+    if backend is not None and not isinstance(backend, str):
+        if type(backend).__name__ != "Client":
+            raise InputError("`backend` must be a joblib backend name ('loky', 'threading', 'dask', 'ray', ...) or "
+                             f"a distributed.Client, got {type(backend).__name__}.")
+        params.setdefault("client", backend)
+        backend = "dask"
+    if backend == "dask" and "client" not in params:
+        try:
+            from distributed import get_client
+
+            get_client()
+        except (ImportError, ValueError) as err:
+            raise InputError("`backend='dask'` needs a Dask cluster: create `distributed.Client(address)` first "
+                             "(or pass it as `backend=`); install `distributed` if it is missing.") from err
+    if n_jobs == 1 and backend is None:
+        return _collect((fn(s, *args, **kwargs) for s in seeds), n_runs, progress, desc)
+    with parallel_config(backend=backend, **params) if backend else nullcontext():
+        par = Parallel(n_jobs=n_jobs, return_as="generator")
+        return _collect(par(delayed(fn)(s, *args, **kwargs) for s in seeds), n_runs, progress, desc)
+
+
+def _collect(it, n_runs, progress, desc):
     if progress:
         from tqdm import tqdm
+
         it = tqdm(it, total=int(n_runs), desc=desc, leave=True, mininterval=5.0)
     return list(it)
 

@@ -80,3 +80,48 @@ def test_binomial_interval():
     assert montecarlo.binomial_interval(30, 100, level=0.99)[1] < lo
     with pytest.raises(InputError, match="`n`"):
         montecarlo.binomial_interval(0, 0)
+
+
+def test_threading_backend_gives_the_same_results():
+    ref = montecarlo.run(draw, 7, seed=5, progress=False)
+    thr = montecarlo.run(draw, 7, seed=5, n_jobs=3, backend="threading", progress=False)
+    np.testing.assert_array_equal(np.array(ref), np.array(thr))
+
+
+def test_dask_without_a_client_is_a_clear_error():
+    pytest.importorskip("distributed")
+    from distributed import default_client
+
+    try:
+        default_client()
+        pytest.skip("a Dask client is already running in this process")
+    except ValueError:
+        pass
+    with pytest.raises(InputError, match="distributed.Client"):
+        montecarlo.run(draw, 2, backend="dask", progress=False)
+    with pytest.raises(InputError, match="backend"):
+        montecarlo.run(draw, 2, backend=object(), progress=False)
+
+
+def test_local_two_worker_dask_cluster_gives_identical_results():
+    """The same seeds on a two-worker Dask cluster (separate processes) as in process and with loky."""
+    distributed = pytest.importorskip("distributed")
+    from ddmrc.plants import LinearPlant, open_loop_experiment
+    from ddmrc.systems import qtf
+
+    def one_run(ss, snr):
+        # a real (small) simulation: noisy open-loop experiment and the mean squared output
+        G = qtf([0, 0.5], [1, -0.5], 1.0)
+        r = np.random.default_rng(ss).choice([-1.0, 1.0], 64)
+        exp = open_loop_experiment(LinearPlant(G), r, snr=snr, seed=ss)
+        return float(np.mean(exp.y ** 2)), np.random.default_rng(ss).integers(1 << 30)
+
+    ref = montecarlo.run(one_run, 12, 10.0, seed=2026, progress=False)
+    loky = montecarlo.run(one_run, 12, 10.0, seed=2026, n_jobs=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster, distributed.Client(cluster) as client:
+        via_client = montecarlo.run(one_run, 12, 10.0, seed=2026, n_jobs=-1, backend=client, progress=False)
+        via_name = montecarlo.run(one_run, 12, 10.0, seed=2026, n_jobs=2, backend="dask", progress=False)
+        workers = len(client.scheduler_info()["workers"])
+    assert workers == 2
+    assert ref == loky == via_client == via_name
