@@ -9,8 +9,17 @@ An experiment holds the signals of one of the two tuning schemes of T §2.2:
 Periodic data (assumption A5) declare their ``period``: the record is then a whole number of
 periods in periodic steady state (transients removed), and every estimator works on the
 period averages (which loses nothing, T §2.4.4, and divides the work by the number of periods).
+
+Measured data in a CSV file are read with :meth:`Experiment.from_csv` (or :func:`read_csv` for the
+columns alone), which checks what a logged file typically gets wrong (names, gaps, timestamps,
+period, transient) and names the fix in each error.
 """
 
+import csv
+import difflib
+import io
+import os
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -18,7 +27,14 @@ import numpy as np
 
 from .exceptions import InputError
 
-__all__ = ["Experiment"]
+__all__ = ["Experiment", "read_csv", "TransientWarning"]
+
+
+class TransientWarning(UserWarning):
+    """The first period of a periodic record differs from the others: probably a transient.
+
+    Issued by :meth:`Experiment.from_csv` (T assumption A5: periodic data in steady state).
+    """
 
 
 def _signal(x, name, N=None):
@@ -37,6 +53,224 @@ def _signal(x, name, N=None):
         raise InputError(f"`{name}` contains NaN or inf (first at samples {np.flatnonzero(bad)[:5].tolist()}); "
                          "remove or interpolate those samples before building the Experiment.")
     return a
+
+
+# --- CSV files -------------------------------------------------------------------------------------------------
+
+_DELIMITERS = (",", ";", "\t")
+
+
+class _Table:
+    """The cells of a delimited text file: column names, rows of strings and their file line numbers."""
+
+    def __init__(self, names, rows, lines, source, decimal):
+        self.names = names
+        self.rows = rows
+        self.lines = np.asarray(lines, dtype=int)
+        self.source = source
+        self.decimal = decimal
+
+    def __len__(self):
+        return len(self.rows)
+
+    def require(self, name, arg):
+        """Check that column ``name`` exists (``arg`` is the argument that named it)."""
+        if not isinstance(name, str):
+            raise InputError(f"`{arg}` must be a column name (str), got {name!r}.")
+        if name in self.names:
+            return
+        close = difflib.get_close_matches(name, self.names, n=1, cutoff=0.5)
+        close += [c for c in self.names if c.strip().lower() == name.strip().lower() and c not in close]
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise InputError(f"{self.source} has no column {name!r} (asked for by `{arg}`); its columns are "
+                         f"{self.names}.{hint} Pass {arg}='<column name>'.")
+
+    def column(self, name):
+        """Column ``name`` as floats; empty cells become NaN; text raises with the line and the column."""
+        j = self.names.index(name)
+        cells = [row[j].strip() for row in self.rows]
+        if self.decimal != ".":
+            cells = [c.replace(self.decimal, ".") for c in cells]
+        try:
+            return np.array(cells, dtype=float)
+        except ValueError:
+            pass
+        out = np.empty(len(cells))
+        for i, c in enumerate(cells):
+            if c == "":
+                out[i] = np.nan
+                continue
+            try:
+                out[i] = float(c)
+            except ValueError:
+                hint = ""
+                if "," in c and self.decimal == ".":
+                    hint = " (a decimal comma? pass decimal=',')"
+                raise InputError(f"{self.source}, line {self.lines[i]} (sample {i}), column {name!r}: "
+                                 f"{self.rows[i][j].strip()!r} is not a number{hint}. Fix or remove that line, or "
+                                 "mark a missing value by leaving the cell empty.") from None
+        return out
+
+
+def _split(line, delimiter):
+    if delimiter is None:                   # whitespace-separated
+        return line.split()
+    return next(csv.reader([line], delimiter=delimiter, skipinitialspace=True))
+
+
+def _read_table(path, delimiter=None, decimal=".", comments="#", names=None):
+    """Parse a delimited text file into a :class:`_Table` (no conversion to numbers yet)."""
+    if decimal not in (".", ","):
+        raise InputError(f"`decimal` must be '.' or ',', got {decimal!r}.")
+    if delimiter is not None and (not isinstance(delimiter, str) or len(delimiter) != 1):
+        raise InputError(f"`delimiter` must be one character (e.g. ',', ';' or '\\t') or None, got {delimiter!r}.")
+    if delimiter == decimal:
+        raise InputError(f"`delimiter` and `decimal` are both {decimal!r}; a decimal comma needs another "
+                         "delimiter (e.g. delimiter=';').")
+    if hasattr(path, "read"):
+        text, source = path.read(), "the CSV data"
+    else:
+        source = os.fspath(path)
+        if not os.path.isfile(source):
+            raise FileNotFoundError(f"no file {source!r} (working directory {os.getcwd()!r}).")
+        with open(source, encoding="utf-8-sig", newline="") as f:
+            text = f.read()
+        source = f"{os.path.basename(source)!r}"
+    content = []                            # (line number, text)
+    for n, raw in enumerate(io.StringIO(text), start=1):
+        line = raw.rstrip("\r\n")
+        if not line.strip() or (comments and line.lstrip().startswith(comments)):
+            continue
+        content.append((n, line))
+    if not content:
+        raise InputError(f"{source} has no data lines (only blank or comment lines).")
+    if delimiter is None:
+        first = content[0][1]
+        counts = {d: first.count(d) for d in _DELIMITERS if d != decimal}
+        best = max(counts, key=counts.get)
+        delimiter = best if counts[best] > 0 else None
+    if names is None:
+        header_line, header = content[0][0], [c.strip() for c in _split(content[0][1], delimiter)]
+        content = content[1:]
+        numeric = 0
+        for c in header:
+            try:
+                float(c.replace(decimal, "."))
+                numeric += 1
+            except ValueError:
+                pass
+        if numeric == len(header):
+            raise InputError(f"{source}: the first line (line {header_line}) holds numbers, not column names. "
+                             "Add a header line (e.g. 't,r,u,y') or pass names=[...].")
+    else:
+        header = [str(c).strip() for c in names]
+    while header and header[-1] == "":      # a trailing delimiter on every line
+        header = header[:-1]
+    if any(c == "" for c in header):
+        raise InputError(f"{source}: the header has an empty column name ({header}); name every column.")
+    dup = sorted({c for c in header if header.count(c) > 1})
+    if dup:
+        raise InputError(f"{source}: the column names {dup} appear more than once in the header {header}.")
+    n = len(header)
+    rows, lines = [], []
+    for ln, line in content:
+        cells = _split(line, delimiter)
+        while len(cells) > n and cells[-1].strip() == "":
+            cells = cells[:-1]
+        if len(cells) != n:
+            raise InputError(f"{source}, line {ln}: {len(cells)} fields where the header has {n} ({header}). "
+                             "Fix that line (a missing or extra delimiter?), or pass delimiter= if it was "
+                             "guessed wrong.")
+        rows.append(cells)
+        lines.append(ln)
+    if not rows:
+        raise InputError(f"{source} has a header but no data lines.")
+    return _Table(header, rows, lines, source, decimal)
+
+
+def read_csv(path, *, columns=None, delimiter=None, decimal=".", comments="#", names=None):
+    """Read numeric columns of a delimited text file into 1-D arrays (no pandas needed).
+
+    Parameters
+    ----------
+    path : str, path-like or file-like
+        The file (UTF-8, a byte-order mark is ignored), or an open text stream.
+    columns : sequence of str, optional
+        Columns to convert (default: all).  Other columns may hold text.
+    delimiter : str, optional
+        Field separator.  Default: guessed from the header line among ``','``, ``';'`` and tab;
+        whitespace if none of them occurs.
+    decimal : {".", ","}
+        Decimal separator of the numbers (``","`` needs another delimiter, e.g. ``';'``).
+    comments : str or None
+        Lines starting with this string are skipped (default ``"#"``).
+    names : sequence of str, optional
+        Column names for a file without a header line.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One float array per column, in file order.  Empty cells are NaN.
+
+    Raises
+    ------
+    InputError
+        On a missing header, duplicate or empty column names, lines with the wrong number of fields,
+        a cell that is not a number (the message names its line and column), or an unknown column.
+    FileNotFoundError
+        If ``path`` does not exist.
+
+    Notes
+    -----
+    Not in T: a convenience for measured data.  :meth:`Experiment.from_csv` builds an experiment
+    from the columns and checks them further.
+
+    Examples
+    --------
+    >>> import io
+    >>> d = read_csv(io.StringIO("# logged 2026-01-05\\nt;y\\n0,0;1,5\\n0,1;2,5\\n"), decimal=",")
+    >>> d["y"]
+    array([1.5, 2.5])
+    """
+    table = _read_table(path, delimiter, decimal, comments, names)
+    cols = table.names if columns is None else list(columns)
+    for c in cols:
+        table.require(c, "columns")
+    return {c: table.column(c) for c in cols}
+
+
+def _index_list(idx, limit=5):
+    idx = np.asarray(idx)
+    s = ", ".join(str(int(i)) for i in idx[:limit])
+    return s + (f", ... ({idx.size} in all)" if idx.size > limit else "")
+
+
+def _find_period(x, pmax):
+    """Smallest p in [2, pmax] with x(t + p) = x(t) for all t, or None."""
+    N = x.size
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(x))))
+    m = min(64, N // 2)
+    if pmax < 2 or m < 2:
+        return None
+    win = np.lib.stride_tricks.sliding_window_view(x, m)[2: pmax + 1]
+    for p in np.flatnonzero(np.all(np.abs(win - x[:m]) <= tol, axis=1)) + 2:
+        if np.all(np.abs(x[p:] - x[:-p]) <= tol):
+            return int(p)
+    return None
+
+
+def _transient_ratio(x, P):
+    """How much more the first period deviates from the median period than the other periods do."""
+    X = x.reshape(-1, P)
+    if X.shape[0] < 3:
+        return None
+    med = np.median(X, axis=0)
+    d = np.sqrt(np.mean((X - med) ** 2, axis=1))
+    ref = np.median(d[1:])
+    scale = max(float(np.sqrt(np.mean(x ** 2))), 1e-300)
+    if d[0] <= 1e-9 * scale:
+        return 0.0
+    return np.inf if ref == 0 else float(d[0] / ref)
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,6 +356,237 @@ class Experiment:
         object.__setattr__(self, "u2", u2)
         object.__setattr__(self, "Ts", float(self.Ts))
         object.__setattr__(self, "period", period)
+
+    @classmethod
+    def from_csv(cls, path, *, r="r", y="y", u1=None, u2=None, Ts=None, time=None, period=None, start=0, stop=None,
+                 delimiter=None, decimal=".", comments="#", transient="warn", time_tolerance=0.01):
+        """Build an experiment from the columns of a CSV file, with checks that name the fix.
+
+        Parameters
+        ----------
+        path : str, path-like or file-like
+            The file; read with :func:`read_csv` (header line required, ``#`` comment lines skipped).
+        r, y : str
+            Column names of the excitation and of the measured output.  In open loop the plant input
+            is the excitation (T Fig 2.1): if the file has only the plant input, pass its name as ``r``.
+        u1, u2 : str, optional
+            Closed loop (T Fig 2.2): the columns of the controller output ``u1`` and/or of the plant
+            input ``u2 = u1 + r``.
+        Ts : float, optional
+            Sampling time in seconds.  Give ``Ts`` or ``time`` (or both: they must agree).
+        time : str, optional
+            Column of time stamps in seconds; ``Ts`` is their mean step.  They must be increasing and
+            uniformly spaced within ``time_tolerance * Ts``.
+        period : int, optional
+            Period ``Np`` of periodic data, in samples.  ``r`` must repeat with it, and the selected
+            samples must be a whole number of periods.
+        start, stop : int, optional
+            Use the samples ``start:stop`` (0-based data rows, comment and header lines not counted),
+            e.g. to drop the transient at the start or to keep data for a test.
+        delimiter, decimal, comments
+            As in :func:`read_csv`.
+        transient : {"warn", "raise", "ignore"}
+            What to do when the first period of ``y`` (or ``u1``, ``u2``) deviates from the median
+            period more than three times as much as the other periods do: a transient, i.e. data not
+            yet in periodic steady state (needs at least 3 periods).
+        time_tolerance : float
+            Allowed deviation of the time stamps from a uniform grid, as a fraction of ``Ts``.
+
+        Returns
+        -------
+        Experiment
+            With ``info`` holding ``source``, ``columns``, ``start``, ``stop`` and ``time`` (the
+            selected time stamps, if any).
+
+        Raises
+        ------
+        InputError
+            A missing column (the message lists the columns found), a cell that is not a number
+            (line and column), an empty, NaN or inf value in a used column (samples and lines), no
+            sampling time, time stamps that are not increasing or not uniform, a ``Ts`` that
+            contradicts them, a record that is not a whole number of periods, an ``r`` that does not
+            repeat with ``period`` (the message gives the period it has, if any), a transient with
+            ``transient="raise"``, and every check of :class:`Experiment`.
+        FileNotFoundError
+            If ``path`` does not exist.
+
+        Warns
+        -----
+        TransientWarning
+            With ``transient="warn"``, on a transient in the first period.
+
+        Notes
+        -----
+        Not in T: the checks are those that the assumptions of T §2.2 (open- or closed-loop scheme,
+        Fig 2.1, 2.2) and A5 (periodic steady state) imply for a logged file.
+
+        Examples
+        --------
+        >>> import io
+        >>> import numpy as np
+        >>> from ddmrc import signals
+        >>> r = signals.prbs(5, periods=3)
+        >>> rows = [f"{0.1 * k:.1f},{a:g},{b:g}" for k, (a, b) in enumerate(zip(r, np.roll(r, 1)))]
+        >>> text = "\\n".join(["t,r,y"] + rows)
+        >>> Experiment.from_csv(io.StringIO(text), r="r", y="y", time="t", period=31)
+        Experiment(open-loop, N=93, period=31 x 3, Ts=0.1)
+        """
+        if transient not in ("warn", "raise", "ignore"):
+            raise InputError(f"`transient` must be 'warn', 'raise' or 'ignore', got {transient!r}.")
+        table = _read_table(path, delimiter, decimal, comments)
+        wanted = {"r": r, "y": y, "u1": u1, "u2": u2, "time": time}
+        wanted = {k: v for k, v in wanted.items() if v is not None}
+        for arg, name in wanted.items():
+            table.require(name, arg)
+        used = list(wanted.values())
+        for name in set(used):
+            if used.count(name) > 1:
+                args = [a for a, v in wanted.items() if v == name]
+                raise InputError(f"the column {name!r} is given for {', '.join(f'`{a}`' for a in args)}; each "
+                                 "signal needs its own column.")
+        n_rows = len(table)
+        for arg, v in (("start", start), ("stop", stop)):
+            if v is not None and (isinstance(v, (bool, np.bool_)) or int(v) != v):
+                raise InputError(f"`{arg}` must be an integer sample index, got {v!r}.")
+        start = int(start)
+        stop = n_rows if stop is None else int(stop)
+        if not 0 <= start < stop <= n_rows:
+            raise InputError(f"`start`={start} and `stop`={stop} must satisfy 0 <= start < stop <= {n_rows} "
+                             f"(the number of data rows in {table.source}).")
+        sel = slice(start, stop)
+        lines = table.lines[sel]
+        data = {}
+        for arg, name in wanted.items():
+            x = table.column(name)[sel]
+            bad = np.flatnonzero(~np.isfinite(x))
+            if bad.size:
+                raise InputError(
+                    f"column {name!r} (`{arg}`) has empty, NaN or inf values at samples "
+                    f"{_index_list(bad + start)} (file lines {_index_list(lines[bad])}). ddmrc needs every sample: "
+                    "fill the gap (e.g. interpolate, or for periodic data take the same sample of a neighbouring "
+                    "period), or use a stretch without it (start=, stop=; whole periods for periodic data).")
+            data[arg] = x
+        N = stop - start
+        # sampling time
+        if time is not None:
+            t = data["time"]
+            if N < 2:
+                raise InputError("at least 2 samples are needed to read the sampling time from `time`.")
+            dt = np.diff(t)
+            nonpos = np.flatnonzero(dt <= 0)
+            if nonpos.size:
+                i = nonpos[0]
+                raise InputError(f"the time column {time!r} does not increase at sample {start + i + 1} (file line "
+                                 f"{lines[i + 1]}: {t[i + 1]!r} after {t[i]!r}); sort the file or remove the "
+                                 "repeated lines.")
+            Ts_t = (t[-1] - t[0]) / (N - 1)
+            dev = np.abs(dt - Ts_t)
+            if dev.max() > time_tolerance * Ts_t:
+                i = int(np.argmax(dev))
+                raise InputError(
+                    f"the time column {time!r} is not uniformly sampled: the step from sample {start + i} to "
+                    f"{start + i + 1} (file lines {lines[i]}-{lines[i + 1]}) is {dt[i]:.6g} s where the mean step "
+                    f"is {Ts_t:.6g} s ({dt[i] / Ts_t:.2f} samples; a missing or repeated sample?). ddmrc needs "
+                    "equally spaced samples: fix the record, resample it onto a uniform grid, or use a stretch "
+                    "without the gap (start=, stop=). If only the time stamps jitter, pass Ts= instead of time= "
+                    "(or a larger time_tolerance).")
+            Ts_t = float(f"{Ts_t:.12g}")            # remove the rounding of the printed time stamps
+            if Ts is not None and abs(Ts - Ts_t) > time_tolerance * Ts_t:
+                raise InputError(f"`Ts`={Ts!r} contradicts the time column {time!r}, whose mean step is "
+                                 f"{Ts_t:.6g} s; give one of them.")
+            Ts = Ts_t if Ts is None else Ts
+        elif Ts is None:
+            guess = [c for c in table.names if c.strip().lower() in ("t", "time", "time [s]", "t [s]", "time_s")]
+            hint = f" ({guess[0]!r} looks like a time column: time={guess[0]!r})" if guess else ""
+            raise InputError(f"give the sampling time: Ts=<seconds> or time='<column>'{hint}; the columns of "
+                             f"{table.source} are {table.names}.")
+        # period
+        if period is not None:
+            if isinstance(period, (bool, np.bool_)) or not np.isfinite(period) or int(period) != period:
+                raise InputError(f"`period` must be an integer number of samples, got {period!r}.")
+            P = int(period)
+            x = data["r"]
+            if P >= 3 and N % P:
+                found = _find_period(x, N // 2)
+                hint = "" if found is None or found == P else f" `r` repeats every {found} samples."
+                raise InputError(f"the {N} samples {start}:{stop} are not a whole number of periods of {P} "
+                                 f"(N/period = {N / P:.3f}).{hint} Keep whole periods, e.g. "
+                                 f"stop={start + (N // P) * P}" + (f" (or start={start + N % P})" if N // P else "")
+                                 + ", or correct `period`.")
+            if P >= 3 and N // P >= 2:
+                R = x.reshape(-1, P)
+                tol = 1e-9 * max(1.0, float(np.max(np.abs(x))))
+                diff = np.max(np.abs(R - R[0]), axis=1)
+                if diff.max() > tol:
+                    k = int(np.argmax(diff > tol))
+                    found = _find_period(x, N // 2)
+                    hint = (f" `r` repeats every {found} samples: period={found}?" if found is not None else
+                            " `r` does not repeat within the record: for non-periodic data leave `period` out.")
+                    raise InputError(f"`r` (column {r!r}) is not periodic with period {P}: period {k} (samples "
+                                     f"{start + k * P}:{start + (k + 1) * P}) differs from the first by up to "
+                                     f"{diff[k]:.3g}.{hint}")
+                if transient != "ignore":
+                    for arg in ("y", "u1", "u2"):
+                        if arg not in data:
+                            continue
+                        ratio = _transient_ratio(data[arg], P)
+                        if ratio is not None and ratio > 3:
+                            msg = (f"the first period of `{arg}` (column {wanted[arg]!r}, samples {start}:{start + P}) "
+                                   f"deviates from the median period {ratio:.3g} times as much as the other periods "
+                                   "do: probably a transient (the data must be in periodic steady state, T "
+                                   f"assumption A5). Drop it: start={start + P}.")
+                            if transient == "raise":
+                                raise InputError(msg)
+                            warnings.warn(msg, TransientWarning, stacklevel=2)
+        info = {"source": table.source, "columns": dict(wanted), "start": start, "stop": stop}
+        if time is not None:
+            info["time"] = data["time"]
+        return cls(data["r"], data["y"], u1=data.get("u1"), u2=data.get("u2"), Ts=Ts, period=period, info=info)
+
+    def segment(self, start=0, stop=None):
+        """The samples ``start:stop`` as a new :class:`Experiment` (same ``Ts`` and ``period``).
+
+        Use it to keep part of a record for a test on fresh data (T Chapter 4).  Arrays of length
+        ``N`` in ``info`` are cut as well.
+
+        Parameters
+        ----------
+        start, stop : int
+            Sample indices (``stop=None``: to the end).
+
+        Returns
+        -------
+        Experiment
+
+        Raises
+        ------
+        InputError
+            If the segment is empty or, for periodic data, not a whole number of periods.
+
+        Notes
+        -----
+        Not in T.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from ddmrc import signals
+        >>> r = signals.prbs(5, periods=4)
+        >>> Experiment(r, np.roll(r, 1), period=31).segment(62)
+        Experiment(open-loop, N=62, period=31 x 2, Ts=1.0)
+        """
+        for arg, v in (("start", start), ("stop", stop)):
+            if v is not None and (isinstance(v, (bool, np.bool_)) or int(v) != v):
+                raise InputError(f"`{arg}` must be an integer sample index, got {v!r}.")
+        start, stop = int(start), self.N if stop is None else int(stop)
+        if not 0 <= start < stop <= self.N:
+            raise InputError(f"`start`={start} and `stop`={stop} must satisfy 0 <= start < stop <= N = {self.N}.")
+        sel = slice(start, stop)
+        info = {k: (v[sel] if isinstance(v, np.ndarray) and v.shape[:1] == (self.N,) else v)
+                for k, v in self.info.items()}
+        u1 = None if self.u1 is None else self.u1[sel]
+        return Experiment(self.r[sel], self.y[sel], u1=u1, u2=None if u1 is None else self.u2[sel], Ts=self.Ts,
+                          period=self.period, info=info)
 
     @property
     def N(self):
