@@ -156,7 +156,48 @@ def _nonperiodic_problem(exp, mn, md, structure, lags, L, F, l2):
 def correlation_problem(experiment, M, structure, *, l1, F=None, instruments="two-sided", L="exact", l2=None):
     """The correlation criterion (2.31) as a :class:`~ddmrc.solve.LinearProblem` ``||A rho - b||^2``.
 
-    Parameters are those of :func:`cbt`.  Returns ``(problem, lags, filter_name)``.
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop or closed-loop data, periodic or not.
+    M : control.TransferFunction
+        Reference model.
+    structure : Structure
+        Controller parameterisation.
+    l1 : int
+        Number of lags of the instruments.
+    F : control.TransferFunction, optional
+        Weighting filter (default 1).
+    instruments : {"two-sided", "causal"}
+        Instruments (2.29) or (2.48).
+    L : {"exact", "1-M"} or control.TransferFunction
+        The filter of the tuning scheme.
+    l2 : int, optional
+        Spectral window half-width for the exact filter on non-periodic data (default ``l1``).
+        All as in :func:`cbt`.
+
+    Returns
+    -------
+    problem : LinearProblem
+        ``A`` and ``b`` with ``f_{N,l1}(rho) = b - A rho``.
+    lags : ndarray of int
+        The lags of the instruments (``-l1..l1`` or ``0..l1``).
+    filter_name : str
+        Which filter ``L`` was used (for reports).
+
+    Raises
+    ------
+    InputError
+        Bad arguments: ``l1`` too small to determine the parameters or too large for the data, an
+        unknown ``L``, an input spectrum that vanishes where the exact filter divides by it.
+
+    Notes
+    -----
+    ``f_{N,l1}(rho) = 1/N sum_t zeta(t) eps_c(t, rho)`` (2.30), with ``eps_c`` of (2.10) (open loop) or
+    (2.11) (closed loop), is affine in ``rho``: ``f = b - A rho`` and ``J_{N,l1} = ||A rho - b||^2``.
+    Periodic data: on the averaged period at the DFT lines (T §2.4.4), with the exact filter
+    (2.45) or (2.41).  Non-periodic data: in the time domain, the exact filter (2.33) divided by a
+    windowed spectrum.
     """
     l1, lags = _check_common(experiment, structure, l1, instruments)
     mn, md = check_model(M, experiment.Ts, "M")
@@ -174,7 +215,7 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
     Parameters
     ----------
     experiment : Experiment
-        Open-loop data (T Fig 2.1) or closed-loop data (T Fig 2.2); periodic if it declares a
+        Open-loop data (T Fig. 2.1) or closed-loop data (T Fig. 2.2); periodic if it declares a
         ``period``.
     M : control.TransferFunction
         Reference model (stable, proper, sampled at the data's ``Ts``).
@@ -192,6 +233,8 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
         Model of the stability condition.  Default: ``M`` for open-loop data (Lemma 3.1, (3.6));
         the closed loop in the data for closed-loop data ((3.19)).
     instruments : {"two-sided", "causal"}
+        Two-sided instruments (2.29) (the default) or causal ones (2.48), which T §2.5 and §5.2.2 use
+        because ``r`` is a PRBS.
     solver : str, optional
         cvxpy solver for the constrained problem (default ``"CLARABEL"``).
     L : {"exact", "1-M"} or control.TransferFunction
@@ -220,6 +263,8 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
     Returns
     -------
     TuningResult
+        The controller, its criterion value and the stability estimate ``delta-hat`` (also for
+        unconstrained designs).
 
     Raises
     ------
@@ -227,6 +272,16 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
         Bad arguments (each message names the argument and the fix).
     InfeasibleError
         When no controller in the structure satisfies the stability constraints.
+
+    Notes
+    -----
+    Unconstrained, this is ``rho-hat = argmin J_{N,l1}(rho)`` (2.32), which converges to the
+    optimum ``rho_0`` of the approximate criterion (2.6) as ``N, l1 -> infinity``, ``l1/N -> 0``:
+    Theorem 2.1 (open loop, filter (2.33)), Theorem 2.2 (closed loop, (2.38), implemented with
+    (2.41)), Theorem 2.3 (periodic data, (2.45)).  With ``delta_N`` it solves (3.10) (non-periodic)
+    or (3.16) (periodic), consistent for the constrained optimum ``rho_s`` of (3.3) by Theorems
+    3.2-3.4; for finite data ``delta-hat <= delta_N`` guarantees stability only up to the
+    estimation error of §3.5.
 
     Examples
     --------

@@ -86,9 +86,37 @@ def _line_filters(structure, mn, md, onum, oden, n):
 def eiv_problem(experiment, M, structure, *, filtering="period"):
     """The EIV criterion (5.26) ``||r - R rho||^2`` as a :class:`~ddmrc.solve.LinearProblem`.
 
-    Parameters are those of :func:`eiv`.  Returns ``(problem, info)``; ``problem.A`` is ``R`` (the
-    ``n_p - 1`` blocks ``R^(m)`` stacked, ``(n_p - 1) n_rho x n_rho``) and ``problem.b`` is ``r``.
-    ``info`` holds ``R0_hat`` (the mean of the blocks) and ``r_bar``.
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop periodic data with ``n_p >= 2`` periods.
+    M : control.TransferFunction
+        Reference model.
+    structure : Structure
+        Controller parameterisation.
+    filtering : {"period", "record"}
+        How the regressors are formed (see :func:`eiv`).
+
+    Returns
+    -------
+    problem : LinearProblem
+        ``problem.A`` is ``R`` (the ``n_p - 1`` blocks ``R^(m)`` stacked,
+        ``(n_p - 1) n_rho x n_rho``) and ``problem.b`` is ``r``.
+    info : dict
+        ``R0_hat`` (the mean of the blocks, an estimate of ``R_0`` (5.28)), ``r_bar``, ``filtering``
+        and ``n_periods``.
+
+    Raises
+    ------
+    InputError
+        As :func:`eiv` (non-periodic or closed-loop data, ``n_p < 2``, unknown ``filtering``, ...).
+    InputTypeError
+        Arguments of the wrong type.
+
+    Notes
+    -----
+    ``R`` and ``r`` of (5.23), built from the instruments (5.19) without forming them (module
+    docstring); the blocks tend to ``R_0`` and ``r`` to ``r_0``, (5.29)-(5.30).
     """
     mn, md, onum, oden = _check_inputs(experiment, M, structure, "the EIV estimate")
     if filtering not in ("period", "record"):

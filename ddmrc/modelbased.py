@@ -49,6 +49,12 @@ class FIRModel:
         Number of averaged periods ``n_p``.
     Ts : float
         Sampling time.
+
+    Notes
+    -----
+    The model ``G-hat`` of T §5.3.2: an FIR filter as long as one period, so that with periodic data
+    there is no undermodeling (the periodic impulse response is exact) and the controller design
+    (5.43) inherits only the noise of the averaged output ((5.41)-(5.42)).  Made by :func:`fir_model`.
     """
 
     theta: np.ndarray
@@ -63,12 +69,39 @@ class FIRModel:
         return qtf(self.theta, [1.0], self.Ts)
 
     def freqresp(self, w):
-        """``G-hat(e^{jw})`` of the FIR model at ``w`` (rad/sample)."""
+        """``G-hat(e^{jw})`` of the FIR model at ``w`` (rad/sample).
+
+        Parameters
+        ----------
+        w : array_like
+            Frequencies in rad/sample.
+
+        Returns
+        -------
+        ndarray of complex
+            ``sum_t theta_t e^{-j w t}``, equal to :attr:`lines` at the DFT lines.
+        """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         return np.exp(-1j * np.outer(w, np.arange(self.Np))) @ self.theta
 
     def simulate(self, r_period):
-        """Periodic output ``y_theta(t) = psi_theta(t)^T theta-hat`` (5.38) for one period of the input."""
+        """Periodic output ``y_theta(t) = psi_theta(t)^T theta-hat`` (5.38) for one period of the input.
+
+        Parameters
+        ----------
+        r_period : array_like, shape (Np,)
+            One period of the input.
+
+        Returns
+        -------
+        ndarray, shape (Np,)
+            One period of the simulated output in periodic steady state (cyclic convolution).
+
+        Raises
+        ------
+        InputError
+            If ``r_period`` is not one period long.
+        """
         r = np.asarray(r_period, dtype=float)
         if r.shape != (self.Np,):
             raise InputError(f"`r_period` must be one period of {self.Np} samples, got shape {r.shape}.")
@@ -141,10 +174,41 @@ def fir_model(experiment):
 
 
 def model_based_problem(experiment, M, structure, *, model=None):
-    """The model-based criterion (5.43) ``J_m(rho) = 1/Np sum_t (s(t) - phi_theta(t)^T rho)^2`` as a
-    :class:`~ddmrc.solve.LinearProblem`.
+    """The model-based criterion (5.43) as a :class:`~ddmrc.solve.LinearProblem`.
 
-    Parameters as in :func:`model_based`.  Returns ``(problem, model, y_theta)``.
+    ``J_m(rho) = 1/Np sum_t (s(t) - phi_theta(t)^T rho)^2`` with ``s = (1 - M) M r`` and
+    ``phi_theta = beta (1 - M)^2 y_theta``.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop periodic data exciting every DFT line (A6).
+    M : control.TransferFunction
+        Reference model.
+    structure : Structure
+        Controller parameterisation.
+    model : FIRModel, optional
+        A model from :func:`fir_model` (default: fitted from ``experiment``).
+
+    Returns
+    -------
+    problem : LinearProblem
+        ``A = Phi_theta^T / sqrt(Np)`` and ``b = s / sqrt(Np)``.
+    model : FIRModel
+        The model used.
+    y_theta : ndarray, shape (Np,)
+        Its simulated output (5.38) for the averaged input period.
+
+    Raises
+    ------
+    InputError
+        As :func:`model_based`.
+    InputTypeError
+        If ``model`` is not an :class:`FIRModel` (or another argument has the wrong type).
+
+    Notes
+    -----
+    The regression (5.44)-(5.45) on one period; its least-squares minimiser is (5.46).
     """
     mn, md, onum, oden = _check_inputs(experiment, M, structure, "the model-based estimate (MB)")
     if model is None:

@@ -22,20 +22,67 @@ _STYLE = {
 
 
 def thesis_style():
-    """Apply the book's matplotlib style (call once per notebook)."""
+    """Apply the book's matplotlib style (call once per notebook).
+
+    Updates :data:`matplotlib.rcParams`: serif text, black and grey lines, light grid, tight saved
+    figures.
+
+    Notes
+    -----
+    Not in T: a style close to the figures of T (e.g. Fig. 3.2), so that ours can be compared
+    with them side by side.
+    """
     import matplotlib as mpl
     mpl.rcParams.update(_STYLE)
 
 
 def mag_db(h):
-    """Magnitude in dB."""
+    """Magnitude in dB.
+
+    Parameters
+    ----------
+    h : array_like
+        Complex (or real) values.
+
+    Returns
+    -------
+    ndarray
+        ``20 log10 |h|``, with ``|h|`` floored at ``1e-300`` so that zeros give a finite value.
+
+    Notes
+    -----
+    Not in T: the unit of T's magnitude Bode plots (e.g. Fig. 3.5).
+    """
     return 20 * np.log10(np.maximum(np.abs(h), 1e-300))
 
 
 def bode_magnitude(ax, sys, w, Ts=1.0, db=True, **kw):
-    """Plot ``|sys(e^{j w Ts})|`` against ``w`` in rad/s (``w`` in rad/s, ``Ts`` the sampling time).
+    """Plot ``|sys(e^{j w Ts})|`` against ``w`` in rad/s on a logarithmic axis.
 
-    ``sys`` may be a transfer function or precomputed complex values at ``w``.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    sys : control.TransferFunction or ndarray
+        A transfer function, or its complex frequency response already computed at ``w``.
+    w : array_like
+        Frequencies in rad/s.
+    Ts : float, optional
+        Sampling time (``sys`` is evaluated at ``w Ts`` rad/sample).
+    db : bool, optional
+        Plot ``20 log10 |.|`` (True) or the plain magnitude.
+    **kw
+        Passed to :meth:`matplotlib.axes.Axes.semilogx`.
+
+    Returns
+    -------
+    matplotlib.lines.Line2D
+        The plotted line.
+
+    Notes
+    -----
+    Not in T: draws the magnitude Bode plots of T, e.g. ``M`` against the achieved closed loop in
+    Fig. 3.5 and Fig. 3.6.
     """
     h = np.asarray(sys) if isinstance(sys, np.ndarray) else freqresp(sys, np.asarray(w) * Ts)
     y = mag_db(h) if db else np.abs(h)

@@ -43,6 +43,13 @@ class TuningResult:
         ``{"reduce": s, "solve": s, "total": s}``.
     info : dict
         Estimator-specific details (lags, filter, iterations, working set, ...).
+
+    Notes
+    -----
+    ``rho`` is the estimate ``rho-hat`` of T (2.32) when no constraint is given, of the constrained
+    problems (3.10) or (3.16) when ``delta_N`` is.  ``delta_hat`` is the data's estimate of
+    ``delta(rho)`` of (3.4); Theorem 3.1 guarantees stability when the true ``delta(rho)`` is below
+    1, which ``delta_hat <= delta_N`` implies only up to the estimation error of §3.5.
     """
 
     rho: np.ndarray
@@ -79,7 +86,21 @@ class TuningResult:
     def plot(self, ax=None, Ts=None):
         """Plot ``|Delta-hat(e^{jw})|`` at the constraint frequencies against ``delta_N``.
 
-        Returns the matplotlib axes.
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw; a new figure if None.
+        Ts : float, optional
+            Sampling time for the frequency axis in rad/s; by default the controller's ``dt``.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes (with a "no constraint data" note if the result has no constraint frequencies).
+
+        Notes
+        -----
+        Draws the constraint of (3.10) or (3.16) at the solution; active frequencies are circled.
         """
         import matplotlib.pyplot as plt
 
@@ -105,9 +126,36 @@ class TuningResult:
 def tuning_result(out, constraint, structure, Ts, *, delta_N, method, timings, info=None):
     """Assemble a :class:`TuningResult` from a solver outcome and the stability-constraint estimate.
 
-    ``out`` is a :class:`~ddmrc.solve.SolveOutcome`; ``constraint`` the
-    :class:`~ddmrc.solve.StabilityConstraint` (``Delta-hat`` is reported also for unconstrained designs).
     Shared by every linear-in-rho estimator (CbT, VRFT, ...).
+
+    Parameters
+    ----------
+    out : ddmrc.solve.SolveOutcome
+        The solver's answer.
+    constraint : ddmrc.solve.StabilityConstraint
+        The constraint data; ``Delta-hat`` is reported also for unconstrained designs.
+    structure : Structure
+        The controller structure, which turns ``rho`` into ``K(rho)``.
+    Ts : float
+        Sampling time of the controller.
+    delta_N : float or None
+        The bound used (None when unconstrained).
+    method : str
+        Name of the estimator.
+    timings : dict
+        Seconds spent per stage.
+    info : dict, optional
+        Estimator-specific details, merged into ``TuningResult.info``.
+
+    Returns
+    -------
+    TuningResult
+        The result.
+
+    Notes
+    -----
+    ``delta_hat`` is ``max_k |Delta-hat(e^{j w_k}, rho)|``, the estimate (3.7) or (3.15) at the
+    constraint frequencies.
     """
     Dh = constraint.values(out.rho)
     extra = {"constraint": constraint.description, "iterations": out.iterations, "working_set": out.working_set}

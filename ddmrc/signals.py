@@ -42,7 +42,7 @@ def prbs(nbits, periods=1, amplitude=1.0):
     ----------
     nbits : int
         Register length, 2..32 (``scipy.signal.max_len_seq``).  ``nbits=8`` gives the
-        period 255 used in T §3.6.2.
+        period 255 used in T §3.6.2 and §3.6.3.
     periods : int
         Number of repetitions.
     amplitude : float
@@ -53,11 +53,19 @@ def prbs(nbits, periods=1, amplitude=1.0):
     ndarray
         ``periods * (2**nbits - 1)`` samples.
 
+    Raises
+    ------
+    InputError
+        If ``nbits`` is not an integer in 2..32, ``periods`` not a positive integer or
+        ``amplitude`` not positive.
+
     Notes
     -----
-    One period of a +-1 sequence sums to +1, so ``R_r(tau) = 1`` at ``tau = 0`` and ``-1/Np``
-    elsewhere: ``Phi_r(0) = 1/Np`` and ``Phi_r(w_k) = (Np + 1)/Np`` at every other line.  The DC
-    line is therefore about ``Np`` times weaker than the others.
+    The excitation of every example in T (§3.6, §4.5, §5.2.2).  One period of a +-1 sequence sums
+    to +1, so the periodic auto-correlation (2.15) is ``R_r(tau) = 1`` at ``tau = 0`` and
+    ``-1/Np`` elsewhere: the spectrum (2.16) is ``Phi_r(0) = 1/Np`` and ``Phi_r(w_k) = (Np + 1)/Np``
+    at every other line.  T §3.6.2 approximates it by 1 at every line except DC; the DC line is
+    about ``Np`` times weaker than the others.
 
     Examples
     --------
@@ -91,6 +99,24 @@ def multisine(period, lines=None, amplitudes=1.0, phases="schroeder", periods=1,
         Schroeder phases (low crest factor), random phases (``seed``), or given phases.
     periods : int
         Number of periods returned.
+    seed : int or numpy.random.Generator, optional
+        Seed of the random phases (used only with ``phases="random"``).
+
+    Returns
+    -------
+    ndarray
+        ``periods * period`` samples.
+
+    Raises
+    ------
+    InputError
+        If ``period`` is not an integer >= 2, a line is outside ``0..Np/2`` or ``phases`` is an
+        unknown string.
+
+    Notes
+    -----
+    T §5.1.5 mentions a multisine as one way to obtain a flat periodic spectrum
+    ``Phi_r(w_k) = 1``; T's examples use a PRBS (:func:`prbs`).
     """
     Np = int(period)
     if Np != period or Np < 2:
@@ -115,17 +141,53 @@ def multisine(period, lines=None, amplitudes=1.0, phases="schroeder", periods=1,
 
 
 def periodic(x_period, periods):
-    """Repeat one period ``periods`` times."""
+    """Repeat one period ``periods`` times.
+
+    Parameters
+    ----------
+    x_period : array_like
+        One period of the signal.
+    periods : int
+        Number of repetitions.
+
+    Returns
+    -------
+    ndarray
+        ``periods * len(x_period)`` samples.
+
+    Notes
+    -----
+    Builds the ``n_p``-period excitations of T §2.4.4 (``N = n_p N_p``).
+    """
     return np.tile(_vector(x_period, "x_period"), int(periods))
 
 
 def period_average(x, period):
     """Average of the ``N/period`` periods of ``x`` (one period, ``period`` samples).
 
+    Parameters
+    ----------
+    x : array_like
+        A whole number of periods of a signal.
+    period : int
+        Samples per period ``Np``.
+
+    Returns
+    -------
+    ndarray
+        The mean period.
+
     Raises
     ------
     InputError
         If ``len(x)`` is not a whole number of periods.
+
+    Notes
+    -----
+    With periodic data the periodic part is the same in every period and the noise averages out
+    (the averaged noise ``v_m`` of (5.37)).  Since ``r`` repeats, a correlation with ``r`` over the
+    ``n_p`` periods, such as (3.14), equals the periodic correlation with the averaged period, so
+    ddmrc computes those of T §2.4.4 and §3.2 on one period.
     """
     x = _vector(x, "x")
     P = int(period)
@@ -140,8 +202,25 @@ def period_average(x, period):
 def periodic_xcorr(x, y):
     """Periodic cross-correlation ``R_xy(tau) = 1/Np sum_t x(t - tau) y(t)``, ``tau = 0..Np-1``.
 
-    ``x`` and ``y`` are one period each (use :func:`period_average` first); with ``x = y`` this is
-    the periodic auto-correlation (2.15).
+    Parameters
+    ----------
+    x, y : array_like
+        One period each, of equal length (use :func:`period_average` first).
+
+    Returns
+    -------
+    ndarray
+        ``R_xy(tau)`` for ``tau = 0..Np-1`` (indices taken modulo ``Np``).
+
+    Raises
+    ------
+    InputError
+        If the lengths differ.
+
+    Notes
+    -----
+    With ``x = y`` this is the periodic auto-correlation (2.15); with ``y = eps_s`` it is (3.14)
+    computed on one averaged period.
     """
     x, y = _vector(x, "x"), _vector(y, "y")
     if x.size != y.size:
@@ -150,22 +229,75 @@ def periodic_xcorr(x, y):
 
 
 def periodic_spectrum(x):
-    """Periodic spectrum (2.16) ``Phi_x(w_k) = |X_k|^2 / Np`` of one period ``x`` (all ``Np`` lines)."""
+    """Periodic spectrum ``Phi_x(w_k) = |X_k|^2 / Np`` of one period ``x`` (all ``Np`` lines).
+
+    Parameters
+    ----------
+    x : array_like
+        One period.
+
+    Returns
+    -------
+    ndarray
+        ``Phi_x(w_k)``, ``k = 0..Np-1``.
+
+    Notes
+    -----
+    The spectrum (2.16), the DFT of the periodic auto-correlation (2.15).
+    """
     X = np.fft.fft(_vector(x, "x"))
     return np.abs(X) ** 2 / X.size
 
 
 def periodic_cross_spectrum(x, y):
-    """Periodic cross-spectrum ``Phi_xy(w_k) = conj(X_k) Y_k / Np`` (DFT of :func:`periodic_xcorr`)."""
+    """Periodic cross-spectrum ``Phi_xy(w_k) = conj(X_k) Y_k / Np`` (DFT of :func:`periodic_xcorr`).
+
+    Parameters
+    ----------
+    x, y : array_like
+        One period each, of equal length.
+
+    Returns
+    -------
+    ndarray of complex
+        ``Phi_xy(w_k)``, ``k = 0..Np-1``; for ``y = H x`` in periodic steady state,
+        ``Phi_xy = H Phi_x``.
+
+    Notes
+    -----
+    The estimate (3.13) of ``Phi_{r eps_s}`` when ``x = r`` and ``y = eps_s``.
+    """
     x, y = _vector(x, "x"), _vector(y, "y")
     return np.conj(np.fft.fft(x)) * np.fft.fft(y) / x.size
 
 
 def xcorr(x, y, maxlag):
-    """Cross-correlation estimate (3.8) ``R_xy(tau) = 1/N sum_t x(t - tau) y(t)``, ``|tau| <= maxlag``.
+    """Cross-correlation estimate ``R_xy(tau) = 1/N sum_t x(t - tau) y(t)``, ``|tau| <= maxlag``.
 
-    Samples outside ``1..N`` count as zero.  Returns ``(lags, R)``.  ``y`` may be 2-D
-    (``n_signals x N``); the result then has one row per signal.
+    Parameters
+    ----------
+    x : array_like
+        ``N`` samples.
+    y : array_like
+        ``N`` samples, or a 2-D array ``n_signals x N`` (the result then has one row per signal).
+    maxlag : int
+        Largest lag, ``0..N-1``.
+
+    Returns
+    -------
+    lags : ndarray
+        ``-maxlag..maxlag``.
+    R : ndarray
+        The correlations at ``lags`` (last axis).
+
+    Raises
+    ------
+    InputError
+        If the lengths differ or ``maxlag`` is out of range.
+
+    Notes
+    -----
+    The estimate (3.8) (and the correlations of (2.30)); samples outside ``1..N`` count as zero.
     """
     x = _vector(x, "x")
     y = np.asarray(y, dtype=float)
@@ -182,10 +314,28 @@ def xcorr(x, y, maxlag):
 
 
 def windowed_spectrum(x, y, l2, w=None):
-    """Windowed (rectangular, half-width ``l2``) cross-spectrum estimate (3.8)-(3.9).
+    """Windowed (rectangular, half-width ``l2``) cross-spectrum estimate.
 
-    ``Phi_xy(w_k) = sum_{|tau| <= l2} R_xy(tau) e^{-j tau w_k}``, by default at
-    ``w_k = 2 pi k / (2 l2 + 1)``, ``k = 0..l2``.  Returns ``(w, Phi)``.
+    Parameters
+    ----------
+    x, y : array_like
+        The two signals (``y`` may be 2-D, as in :func:`xcorr`).
+    l2 : int
+        Half-width of the lag window.
+    w : array_like, optional
+        Frequencies in rad/sample; by default ``w_k = 2 pi k / (2 l2 + 1)``, ``k = 0..l2``.
+
+    Returns
+    -------
+    w : ndarray
+        The frequencies.
+    Phi : ndarray of complex
+        ``Phi_xy(w_k) = sum_{|tau| <= l2} R_xy(tau) e^{-j tau w_k}``.
+
+    Notes
+    -----
+    The spectral estimates of T §3.2 for non-periodic data: (3.8) for the correlations, (3.9) for
+    ``Phi_{r eps_s}``, on the frequency grid of (3.10).
     """
     lags, R = xcorr(x, y, l2)
     if w is None:
@@ -196,10 +346,28 @@ def windowed_spectrum(x, y, l2, w=None):
 
 
 def frf_periodic(u, y, period, lines=None):
-    """Frequency response estimate ``Y_k / U_k`` from periodic data (T Fig 2.9, 3.5).
+    """Frequency response estimate ``Y_k / U_k`` from periodic data.
 
-    Averages the periods, takes the DFT of one period and returns ``(w, H)`` at the lines
-    ``k`` (default: all ``1..floor((Np-1)/2)`` where ``U_k`` is nonzero), ``w`` in rad/sample.
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output, a whole number of periods each.
+    period : int
+        Samples per period.
+    lines : array_like of int, optional
+        DFT lines ``k``; by default all of ``1..floor((Np-1)/2)`` where ``U_k`` is nonzero.
+
+    Returns
+    -------
+    w : ndarray
+        ``2 pi k / Np`` in rad/sample.
+    H : ndarray of complex
+        The estimate at those lines.
+
+    Notes
+    -----
+    Averages the periods and divides the DFTs of one period: the measured frequency responses of
+    T Fig. 2.9 (plant) and of the closed loops in Fig. 3.5 and Fig. 3.6.
     """
     ub = period_average(u, period)
     yb = period_average(y, period)
@@ -214,7 +382,32 @@ def frf_periodic(u, y, period, lines=None):
 
 
 def snr_noise_std(y0, snr, H=None):
-    """Standard deviation of the white noise ``e`` such that ``var(y0) / var(H e) = snr``."""
+    """Standard deviation of the white noise ``e`` such that ``var(y0) / var(H e) = snr``.
+
+    Parameters
+    ----------
+    y0 : array_like
+        Noise-free output.
+    snr : float
+        Signal-to-noise ratio in terms of variance (positive).
+    H : control.TransferFunction, optional
+        Noise filter (``v = H e``); white noise if None.
+
+    Returns
+    -------
+    float
+        ``sqrt(var(y0) / snr / ||H||_2^2)``.
+
+    Raises
+    ------
+    InputError
+        If ``snr`` is not positive and finite.
+
+    Notes
+    -----
+    T's examples set the noise by an SNR "in terms of variance": about 10 in §3.6.2, 100 and 10 in
+    §5.2.2.
+    """
     if not np.isfinite(snr) or snr <= 0:
         raise InputError(f"`snr` must be a positive variance ratio, got {snr!r}.")
     gain2 = 1.0

@@ -43,7 +43,27 @@ __all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_proble
 
 @dataclass
 class LinearProblem:
-    """The criterion ``||A rho - b||^2`` with optional equalities ``A_eq rho = b_eq``."""
+    """The criterion ``||A rho - b||^2`` with optional equalities ``A_eq rho = b_eq``.
+
+    Attributes
+    ----------
+    A : ndarray, shape (m, n_params)
+        Criterion matrix.
+    b : ndarray, shape (m,)
+        Criterion vector.
+    A_eq : ndarray, shape (p, n_params), optional
+        Equality constraints (None: none).
+    b_eq : ndarray, shape (p,), optional
+        Their right-hand side.
+
+    Notes
+    -----
+    The estimators of ddmrc that are linear in ``rho`` reduce their data to this criterion: CbT with
+    ``f(rho) = b - A rho`` in ``J_{N,l1} = f^T f`` (2.30)-(2.31), EIV with
+    ``J_eiv = ||r-hat - R-hat rho||^2`` (5.26), the model-based design with the least squares (5.46),
+    VRFT with least squares or instrumental variables (5.4).  No estimator sets the equalities at
+    present; :func:`solve_problem` supports them.
+    """
 
     A: np.ndarray
     b: np.ndarray
@@ -51,7 +71,18 @@ class LinearProblem:
     b_eq: np.ndarray = None
 
     def criterion(self, rho):
-        """Value of ``||A rho - b||^2``."""
+        """Value of ``||A rho - b||^2``.
+
+        Parameters
+        ----------
+        rho : ndarray
+            Parameters.
+
+        Returns
+        -------
+        float
+            The criterion (equalities are not checked).
+        """
         r = self.A @ rho - self.b
         return float(r @ r)
 
@@ -62,6 +93,26 @@ class StabilityConstraint:
 
     ``c - D rho`` is the estimate ``Delta-hat(e^{j w_k}, rho)`` of the transfer function
     ``Delta(rho) = Ms - K(rho)(1 - Ms)G`` of Theorem 3.1, and ``bound = delta_N``.
+
+    Attributes
+    ----------
+    c : ndarray of complex, shape (n_freq,)
+        Affine part of ``Delta-hat`` at each frequency.
+    D : ndarray of complex, shape (n_freq, n_params)
+        Linear part.
+    bound : ndarray, shape (n_freq,)
+        Bound at each frequency (``delta_N``, or a frequency-dependent bound).
+    w : ndarray, shape (n_freq,)
+        Frequencies in rad/sample.
+    description : str
+        Which estimate this is (for reports).
+    info : dict
+        Estimator-specific details (lines, windows, ...).
+
+    Notes
+    -----
+    One second-order cone per frequency: the constraints of T (3.10) (windowed spectra, divided by
+    ``|Phi_r-hat|``) and (3.16) (periodic data).
     """
 
     c: np.ndarray
@@ -72,15 +123,48 @@ class StabilityConstraint:
     info: dict = field(default_factory=dict)
 
     def values(self, rho):
-        """``Delta-hat(e^{j w_k}, rho)`` at every constraint frequency."""
+        """``Delta-hat(e^{j w_k}, rho)`` at every constraint frequency.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        ndarray of complex
+            ``c - D rho``.
+        """
         return self.c - self.D @ np.asarray(rho, dtype=float)
 
     def delta_hat(self, rho):
-        """``max_k |Delta-hat(e^{j w_k}, rho)|`` (T (3.7), (3.15))."""
+        """``max_k |Delta-hat(e^{j w_k}, rho)|``.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        float
+            The estimate ``delta-hat(rho)`` of T (3.7) or (3.15).
+        """
         return float(np.max(np.abs(self.values(rho))))
 
     def violation(self, rho):
-        """``|Delta-hat_k| - bound_k`` at every frequency (positive where violated)."""
+        """``|Delta-hat_k| - bound_k`` at every frequency (positive where violated).
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        ndarray
+            One value per frequency.
+        """
         return np.abs(self.values(rho)) - self.bound
 
 
@@ -88,8 +172,30 @@ class StabilityConstraint:
 class SolveOutcome:
     """What :func:`solve_problem` returns.
 
-    ``working_set`` holds the constraint indices of the last SOCP (sorted) and ``multipliers`` their
-    cone multipliers, when the solver reports them (zero up to solver accuracy where inactive).
+    Attributes
+    ----------
+    rho : ndarray
+        The optimum.
+    status : str
+        ``"optimal"``, ``"optimal (constraints active)"``, possibly followed by
+        ``", solver accuracy reduced"``.
+    criterion : float
+        ``||A rho - b||^2`` at the optimum.
+    active : ndarray of bool or None
+        Which constraint frequencies are active (None when unconstrained).
+    iterations : int
+        Active-set iterations (0 when unconstrained).
+    working_set : ndarray or None
+        The constraint indices of the last SOCP (sorted).
+    solve_time : float
+        Seconds in the solver.
+    multipliers : ndarray or None
+        Cone multipliers of the working set, when the solver reports them (zero up to solver
+        accuracy where inactive).
+
+    Notes
+    -----
+    The solution ``rho-hat`` of T (3.10) or (3.16) (or of the unconstrained (2.32)).
     """
 
     rho: np.ndarray
@@ -249,6 +355,7 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
     Parameters
     ----------
     problem : LinearProblem
+        The criterion and optional equalities.
     constraint : StabilityConstraint, optional
         ``None``: unconstrained (closed form).
     method : {"active-set", "direct"}
@@ -266,6 +373,7 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
     Returns
     -------
     SolveOutcome
+        The optimum, its status and the active constraints.
 
     Raises
     ------
@@ -273,6 +381,13 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
         When no parameter vector satisfies the constraints.
     SolverError
         When the conic solver fails.
+    InputError
+        When the data do not determine all parameters (rank-deficient ``A``) or ``method`` is unknown.
+
+    Notes
+    -----
+    Solves the convex problems (3.10) and (3.16) of T (unconstrained: (2.32)).  T states them as
+    SOCPs; the active-set scheme (module docstring) is ours and returns the same global optimum.
     """
     with _blas_limits():
         return _solve_problem(problem, constraint, method=method, solver=solver, tol=tol, max_iter=max_iter,
@@ -387,7 +502,26 @@ def smallest_bound(constraint, solver=None):
     """The smallest ``t`` such that some ``rho`` gives ``|c_k - D_k rho| <= t`` at every frequency.
 
     ``min_rho max_k |Delta-hat(w_k, rho)|``: the smallest ``delta_N`` for which the stability
-    constraint is feasible on these data (one SOCP, :func:`minmax_bound`).  Returns ``(t, rho)``.
+    constraint is feasible on these data (one SOCP, :func:`minmax_bound`).
+
+    Parameters
+    ----------
+    constraint : StabilityConstraint
+        The constraint data (its ``bound`` is not used).
+    solver : str, optional
+        cvxpy solver name, default ``"CLARABEL"``.
+
+    Returns
+    -------
+    t : float
+        The smallest feasible bound.
+    rho : ndarray
+        A minimiser.
+
+    Notes
+    -----
+    Tells whether (3.10) or (3.16) is feasible for a given ``delta_N`` (it is iff ``t <= delta_N``),
+    the question behind an :class:`~ddmrc.exceptions.InfeasibleError` (T §3.6.1).
     """
     return minmax_bound(constraint.c, constraint.D, solver=solver)
 
@@ -399,7 +533,35 @@ def minmax_bound(c, D, A_eq=None, b_eq=None, solver=None):
     ``A_eq``), and the columns are scaled to unit norm: both keep the conic solver well conditioned for
     long filters.
 
-    Returns ``(t, rho)``.
+    Parameters
+    ----------
+    c : array_like of complex, shape (n_freq,)
+        Affine part.
+    D : array_like of complex, shape (n_freq, n_params)
+        Linear part.
+    A_eq, b_eq : array_like, optional
+        Equality constraints.
+    solver : str, optional
+        cvxpy solver name, default ``"CLARABEL"``.
+
+    Returns
+    -------
+    t : float
+        The minimum.
+    rho : ndarray
+        A minimiser.
+
+    Raises
+    ------
+    InputError
+        If the equalities are inconsistent.
+    SolverError
+        If the conic solver fails.
+
+    Notes
+    -----
+    The validation problem (4.5) of T §4.3, ``gamma-hat = min gamma`` subject to
+    ``delta-hat(rho) <= gamma``, and :func:`smallest_bound`.
     """
     import cvxpy as cp
     from scipy.linalg import null_space

@@ -27,7 +27,29 @@ __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constrain
 
 
 def check_delta_N(delta_N):
-    """Validate the bound of Theorem 3.1: ``None`` (unconstrained) or a number in (0, 1)."""
+    """Validate the bound of Theorem 3.1: ``None`` (unconstrained) or a number in (0, 1).
+
+    Parameters
+    ----------
+    delta_N : float or None
+        The bound.
+
+    Returns
+    -------
+    float or None
+        ``delta_N`` as a float, or None.
+
+    Raises
+    ------
+    InputTypeError
+        If it is not a number (or None).
+    InputError
+        If it is outside (0, 1).
+
+    Notes
+    -----
+    Condition 2 of Theorem 3.1 needs ``delta(rho) <= delta_N`` with ``delta_N`` in ``]0, 1[``.
+    """
     from .exceptions import InputTypeError
     if delta_N is None:
         return None
@@ -41,6 +63,24 @@ def check_delta_N(delta_N):
 def default_lines(X, n_int_excluded=False, min_excitation=0.1):
     """Default constraint lines: the well-excited lines among ``k = 0..floor((Np-1)/2)``.
 
+    Parameters
+    ----------
+    X : ndarray of complex
+        DFT of one period of the input against which ``Delta`` is estimated (``R`` or ``U2``).
+    n_int_excluded : bool, optional
+        Always leave out the DC line (the closed-loop error (3.19) has ``K(rho)`` unbounded at DC
+        when the structure has an integrator).
+    min_excitation : float, optional
+        Keep the lines where ``|X_k|^2`` is at least this fraction of its median over the excited
+        lines ``k >= 1``.
+
+    Returns
+    -------
+    ndarray of int
+        The line indices ``k``.
+
+    Notes
+    -----
     T (3.16) lists every line ``k = 0..floor((Np-1)/2)``.  ddmrc keeps those where the input
     spectrum ``|X_k|^2`` is at least ``min_excitation`` times its median over the excited lines
     ``k >= 1`` (so that a multisine on a few lines keeps only its strong lines).  For a PRBS this drops
@@ -49,9 +89,7 @@ def default_lines(X, n_int_excluded=False, min_excitation=0.1):
     constrains noise.  Pass ``frequencies`` explicitly to include it.  Do so in the closed-loop
     scheme (3.19) on an integrating loop with a controller structure without integrator: there
     ``1 - Ms`` vanishes at DC, so the DC estimate is free of noise, and it carries the binding
-    condition ``|1 - K(1)/Ks(1)| <= delta_N`` (notebooks/ch03_closed_loop).  With ``n_int_excluded`` the
-    DC line is always left out (the closed-loop error (3.19) has ``K(rho)`` unbounded at DC when
-    the structure has an integrator).
+    condition ``|1 - K(1)/Ks(1)| <= delta_N`` (notebooks/ch03_closed_loop).
     """
     Np = X.size
     k = np.arange((Np - 1) // 2 + 1)
@@ -89,6 +127,7 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
     experiment : Experiment
         Periodic data.
     structure : Structure
+        The controller structure.
     delta_N : float, optional
         Bound; ``None`` builds the estimate only (bound 1).
     Ms : control.TransferFunction, optional
@@ -103,6 +142,20 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
     Returns
     -------
     StabilityConstraint
+        ``Delta-hat(e^{j w_k}, rho) = c_k - D_k rho`` at the lines.
+
+    Raises
+    ------
+    InputError
+        If open-loop data come without ``Ms``, or a requested line is not excited or is DC for the
+        closed-loop error with an integral structure.
+
+    Notes
+    -----
+    ``Delta-hat(e^{j w_k}, rho) = Phi-hat_{r eps_s}(w_k, rho) / Phi_r(w_k)``, (3.13)-(3.15), computed as
+    the ratio of DFTs of the averaged period, exact in periodic steady state.  Open loop (§3.2):
+    ``eps_s = Ms r - K(rho)(1 - Ms) y`` (3.6), with ``Ms = M`` for a stable minimum-phase plant
+    (Lemma 3.1).  Closed loop (§3.3): ``eps_s = -u1 - K(rho) y`` (3.19).
     """
     exp = experiment
     Np = exp.period
@@ -144,10 +197,41 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
 def nonperiodic_constraint(experiment, structure, *, delta_N=None, Ms=None, l2, frequencies=None):
     """Stability constraint (3.10) from non-periodic data with windowed spectral estimates.
 
-    ``Delta-hat(w_k) = Phi-hat_{r eps_s}(w_k) / Phi-hat_{r u}(w_k)`` with rectangular lag window
-    ``|tau| <= l2`` (3.8) at ``w_k = 2 pi k / (2 l2 + 1)``, ``k = 0..l2`` by default (``k = 1..l2``
-    for the closed-loop error (3.19) with an integral structure, where ``K(rho)`` is infinite at DC, and
-    when ``Ms(1) = 1`` and the structure has no integrator, where ``Delta(1) = 1`` for every ``rho``).
+    Parameters
+    ----------
+    experiment : Experiment
+        The data.
+    structure : Structure
+        The controller structure.
+    delta_N : float, optional
+        Bound; ``None`` builds the estimate only (bound 1).
+    Ms : control.TransferFunction, optional
+        As in :func:`periodic_constraint`.
+    l2 : int
+        Half-width of the rectangular lag window, ``1..N/2 - 1``.
+    frequencies : array_like, optional
+        Constraint frequencies in rad/sample; default ``w_k = 2 pi k / (2 l2 + 1)``, ``k = 0..l2``
+        (``k = 1..l2`` for the closed-loop error (3.19) with an integral structure, where ``K(rho)``
+        is infinite at DC, and when ``Ms(1) = 1`` and the structure has no integrator, where
+        ``Delta(1) = 1`` for every ``rho``).
+
+    Returns
+    -------
+    StabilityConstraint
+        ``Delta-hat(e^{j w_k}, rho) = c_k - D_k rho`` at the frequencies.
+
+    Raises
+    ------
+    InputError
+        If ``l2`` is out of range, open-loop data come without ``Ms``, the input spectrum vanishes at a
+        constraint frequency, or DC is requested for (3.19) with an integral structure.
+
+    Notes
+    -----
+    ``Delta-hat(w_k) = Phi-hat_{r eps_s}(w_k) / Phi-hat_{r u}(w_k)``, both windowed estimates (3.8)-(3.9)
+    with the rectangular window ``|tau| <= l2``; (3.10) divides the two sides of the constraint by the
+    estimated input spectrum in the same way.  Theorem 3.2 gives consistency for
+    ``N, l1, l2 -> infinity`` (3.12).
     """
     exp = experiment
     if int(l2) != l2 or l2 < 1 or l2 >= exp.N // 2:
@@ -193,7 +277,37 @@ def nonperiodic_constraint(experiment, structure, *, delta_N=None, Ms=None, l2, 
 
 
 def stability_constraint(experiment, structure, *, delta_N=None, Ms=None, frequencies=None, l2=None):
-    """Stability constraint from any experiment: (3.16) for periodic data, (3.10) otherwise."""
+    """Stability constraint from any experiment: (3.16) for periodic data, (3.10) otherwise.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        The data.
+    structure : Structure
+        The controller structure.
+    delta_N : float, optional
+        Bound; ``None`` builds the estimate only (bound 1).
+    Ms : control.TransferFunction, optional
+        As in :func:`periodic_constraint`.
+    frequencies : array_like, optional
+        Constraint frequencies in rad/sample.
+    l2 : int, optional
+        Spectral window half-width, required for non-periodic data.
+
+    Returns
+    -------
+    StabilityConstraint
+        From :func:`periodic_constraint` or :func:`nonperiodic_constraint`.
+
+    Raises
+    ------
+    InputError
+        If non-periodic data come without ``l2``.
+
+    Notes
+    -----
+    T §3.2 gives both implementations, with spectral estimates (3.10) and for periodic data (3.16).
+    """
     if experiment.periodic:
         return periodic_constraint(experiment, structure, delta_N=delta_N, Ms=Ms, frequencies=frequencies)
     if l2 is None:
@@ -211,13 +325,41 @@ def _circulant(x):
 def circulant_lmi(experiment, structure, *, Ms):
     """Data of the circulant-matrix LMI (3.26) of Theorem 3.5 for open-loop periodic data.
 
-    Returns ``(C_rr, C0, Ccols)`` with ``C_rr = C(R_r)`` and the affine map
-    ``C_{r eps_s}(rho) = C0 - sum_i rho_i Ccols[i]``, all ``Np x Np`` circulant matrices of the
-    periodic correlations (normalised by ``1/N``, which leaves the LMI unchanged).  The LMI
+    All matrices are ``Np x Np`` circulant matrices of the periodic correlations (normalised by
+    ``1/N``, which leaves the LMI unchanged).  The LMI
 
         [[delta_N^2 C_rr C_rr, C_{r eps}(rho)], [C_{r eps}(rho)^T, I]] >= 0
 
     is equivalent to ``|Phi_{r eps_s}(w_k, rho)| <= delta_N Phi_r(w_k)`` at all ``Np`` lines.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop periodic data.
+    structure : Structure
+        The controller structure.
+    Ms : control.TransferFunction
+        The model of Lemma 3.1 (``M`` for a stable minimum-phase plant).
+
+    Returns
+    -------
+    C_rr : ndarray, shape (Np, Np)
+        ``C(R_r)``.
+    C0 : ndarray, shape (Np, Np)
+        Constant part of ``C_{r eps_s}(rho) = C0 - sum_i rho_i Ccols[i]``.
+    Ccols : ndarray, shape (n_params, Np, Np)
+        Its linear part.
+
+    Raises
+    ------
+    InputError
+        If the data are not open-loop periodic data.
+
+    Notes
+    -----
+    T §3.4: (3.26) written with ``C_t^T(eps_s) C_t(r) = C(N R-hat_{r eps_s})`` (3.27), sign-flipped to a
+    positive semi-definite form.  By Lemma 3.2 and (3.28)-(3.30) it is the DFT constraint (3.16)
+    at every line ``k = 0..Np-1``, DC included.
     """
     exp = experiment
     if not exp.periodic or exp.closed_loop:
@@ -240,8 +382,21 @@ def circulant_lmi(experiment, structure, *, Ms):
 def lmi_memory_bytes(Np):
     """Memory of the dense KKT block that an interior-point solver (Clarabel) forms for (3.26).
 
-    The LMI is ``2 Np x 2 Np``; its cone has ``d = Np (2 Np + 1)`` free entries and the scaling
-    block of the KKT system is a dense ``d x d`` matrix: ``8 d^2`` bytes.
+    Parameters
+    ----------
+    Np : int
+        Period length.
+
+    Returns
+    -------
+    float
+        ``8 d^2`` bytes, with ``d = Np (2 Np + 1)``.
+
+    Notes
+    -----
+    The LMI of Theorem 3.5 is ``2 Np x 2 Np``; its cone has ``d = Np (2 Np + 1)`` free entries and the
+    scaling block of the KKT system is a dense ``d x d`` matrix.  The remark after Theorem 3.5 notes
+    that the DFT form has a much smaller computational load; this number shows how much.
     """
     d = Np * (2 * Np + 1)
     return 8.0 * d * d
@@ -255,8 +410,14 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
     ----------
     problem : LinearProblem
         The criterion (e.g. from :func:`ddmrc.correlation.correlation_problem`).
-    experiment, structure, Ms, delta_N
+    experiment : Experiment
+        Open-loop periodic data.
+    structure : Structure
+        The controller structure.
+    Ms : control.TransferFunction
         As in :func:`circulant_lmi`.
+    delta_N : float
+        The bound.
     solver : str, optional
         cvxpy SDP solver: ``"CLARABEL"`` (interior point, default) or ``"SCS"`` (first order, far
         less memory, lower accuracy unless ``eps_abs``/``eps_rel`` are tightened).
@@ -269,6 +430,20 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
     Returns
     -------
     SolveOutcome
+        The optimum (``active`` is not reported).
+
+    Raises
+    ------
+    SolverError
+        If the LMI would need more than ``max_memory``, or the solver fails.
+    InfeasibleError
+        If no controller satisfies the LMI.
+
+    Notes
+    -----
+    T §3.4 shows that this SDP has the solution of the SOCP (3.16) when the latter uses every line.
+    It constrains DC as well, where ``Delta(1) = Ms(1)`` for a structure without integrator, so with
+    ``Ms(1) = 1`` and such a structure it is infeasible: compare with the DFT form on the same lines.
     """
     import time
 

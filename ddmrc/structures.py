@@ -33,6 +33,22 @@ class Structure:
         Default sampling time of the controllers returned by :meth:`controller`.
     name : str
         Short description.
+    fir_delay : int or None
+        Set by :func:`fir`: the delay of a plain FIR basis ``q^-(fir_delay + i)``, whose Toeplitz
+        structure ddmrc exploits.  Leave it None for other structures.
+
+    Raises
+    ------
+    InputError
+        If ``nums`` is not a finite 2-D array, ``den[0] = 0`` or ``den`` is unstable.
+
+    Notes
+    -----
+    The controller of T (2.7), ``K(q^-1, rho) = beta^T(q^-1) rho``, with the basis (2.8) written as
+    ``beta_i = n_i / (d (1 - q^-1)^n_int)``.  T §2.1 requires stable basis functions but allows
+    integrators when ``M`` is chosen accordingly (§2.4.1, remark; §3.2); keeping them apart lets
+    ddmrc cancel them exactly against the zeros of ``1 - M`` at 1.  Build structures with
+    :func:`fir`, :func:`laguerre`, :func:`integral`, :func:`fixed` or :func:`pid`.
     """
 
     def __init__(self, nums, den=(1.0,), n_int=0, Ts=1.0, name="custom", fir_delay=None, _laguerre=None):
@@ -86,6 +102,16 @@ class Structure:
             Parameters, length :attr:`n_params`.
         Ts : float, optional
             Sampling time (default: the structure's ``Ts``).
+
+        Returns
+        -------
+        control.TransferFunction
+            ``K(rho) = beta^T rho`` (T (2.7)).
+
+        Raises
+        ------
+        InputError
+            If ``rho`` has the wrong length.
         """
         rho = np.asarray(rho, dtype=float).ravel()
         if rho.size != self.n_params:
@@ -101,6 +127,28 @@ class Structure:
         transfer function :meth:`controller` has the expanded denominator ``(1 - a q^-1)^(n-1)``, whose
         coefficients do not determine the poles in double precision beyond n ~ 15 (at a = 0.8).
         Other structures: the realisation of :meth:`controller`.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters, length :attr:`n_params`.
+        Ts : float, optional
+            Sampling time (default: the structure's ``Ts``).
+
+        Returns
+        -------
+        control.StateSpace
+            A realisation of ``K(rho)``.
+
+        Raises
+        ------
+        InputError
+            If ``rho`` has the wrong length.
+
+        Notes
+        -----
+        T §2.5 uses a Laguerre controller of order 30 with poles at 0.8 (Fig. 2.10), beyond the order at
+        which the expanded transfer function is reliable.
         """
         import control
 
@@ -128,11 +176,35 @@ class Structure:
         return control.ss(A, B, C, D, Ts)
 
     def basis(self, i, Ts=None):
-        """The basis function ``beta_i`` as a transfer function."""
+        """The basis function ``beta_i`` as a transfer function.
+
+        Parameters
+        ----------
+        i : int
+            Index of the basis function, ``0..n_params-1``.
+        Ts : float, optional
+            Sampling time (default: the structure's ``Ts``).
+
+        Returns
+        -------
+        control.TransferFunction
+            ``beta_i(q^-1)`` of T (2.8).
+        """
         return qtf(self.nums[i], self._full_den(), self.Ts if Ts is None else Ts)
 
     def freqresp(self, w):
-        """Basis responses ``beta_i(e^{jw})``, shape ``(n_params, len(w))`` (inf at DC with integrators)."""
+        """Basis responses ``beta_i(e^{jw})``.
+
+        Parameters
+        ----------
+        w : array_like
+            Frequencies in rad/sample.
+
+        Returns
+        -------
+        ndarray of complex, shape (n_params, len(w))
+            The responses; infinite at DC when the structure has integrators.
+        """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         if self._laguerre is not None:
             return self._laguerre_resp(w)
@@ -195,12 +267,29 @@ class Structure:
     def freqresp_times(self, w, fnum, fden, name="the filter"):
         """``beta_i(e^{jw}) F(e^{jw})`` with the integrators cancelled exactly against zeros of ``F`` at 1.
 
-        ``F = fnum/fden`` (q^-1 coefficients), typically ``1 - M``.  Finite at DC.
+        Parameters
+        ----------
+        w : array_like
+            Frequencies in rad/sample.
+        fnum, fden : array_like
+            ``F = fnum/fden`` in q^-1 coefficients, typically ``1 - M``.
+        name : str, optional
+            What ``F`` is, for the error message.
+
+        Returns
+        -------
+        ndarray of complex, shape (n_params, len(w))
+            The products, finite at DC.
 
         Raises
         ------
         InputError
             If ``F`` has fewer zeros at 1 than the structure has integrators.
+
+        Notes
+        -----
+        The regressor ``beta (1 - M)`` of the error signals (2.10) and (3.6) in the frequency domain.
+        The zeros of ``1 - M`` at 1 that T §3.2 requires make it a stable filter.
         """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         fred = self._reduce_filter(fnum, name)
@@ -214,16 +303,36 @@ class Structure:
         return out
 
     def filter(self, x, fnum=None, fden=(1.0,), name="the filter"):
-        """Time-domain signals ``beta_i F x`` from zero initial conditions, shape ``(n_params, N)``.
+        """Time-domain signals ``beta_i F x`` from zero initial conditions.
 
         Without a filter (``fnum=None``, ``F = 1/fden``) the basis functions are applied as they are,
         integrators included.  With a filter numerator ``fnum`` (typically ``1 - M``), its zeros at 1
         cancel the integrators exactly.
 
+        Parameters
+        ----------
+        x : array_like
+            The signal to filter (``N`` samples).
+        fnum : array_like, optional
+            Numerator of ``F`` in q^-1 coefficients.
+        fden : array_like, optional
+            Denominator of ``F``.
+        name : str, optional
+            What ``F`` is, for the error message.
+
+        Returns
+        -------
+        ndarray, shape (n_params, N)
+            One filtered signal per basis function.
+
         Raises
         ------
         InputError
             If ``fnum`` is given and has fewer zeros at 1 than the structure has integrators.
+
+        Notes
+        -----
+        The regressors ``beta (1 - M) y`` of the error signal (2.10), i.e. ``phi(t)`` of (2.19)-(2.20).
         """
         from scipy.signal import lfilter
         if fnum is None:
@@ -254,14 +363,48 @@ class Structure:
         return np.array([lfilter(self.nums[i], [1.0], z) for i in range(n)])
 
     def unit_static_gain_row(self):
-        """Row ``a`` with ``a @ rho = K(1)`` for structures without integrators."""
+        """Row ``a`` with ``a @ rho = K(1)`` for structures without integrators.
+
+        Returns
+        -------
+        ndarray
+            The static gains ``beta_i(1)`` of the basis functions.
+
+        Raises
+        ------
+        InputError
+            If the structure has integrators (infinite static gain).
+        """
         if self.n_int:
             raise InputError("the static gain of a structure with integrators is infinite.")
         return self.nums.sum(axis=1) / self.den.sum()
 
 
 def fir(order, delay=0, Ts=1.0):
-    """FIR structure ``rho_0 q^-delay + ... + rho_order q^-(delay+order)`` (``order + 1`` parameters).
+    """FIR structure ``rho_0 q^-delay + ... + rho_order q^-(delay+order)``.
+
+    Parameters
+    ----------
+    order : int
+        FIR order; the structure has ``order + 1`` parameters.
+    delay : int, optional
+        Delay of the first coefficient.
+    Ts : float, optional
+        Default sampling time of the controllers.
+
+    Returns
+    -------
+    Structure
+        The structure; its Toeplitz form is exploited by the estimators.
+
+    Raises
+    ------
+    InputError
+        If ``order`` is not a non-negative integer.
+
+    Notes
+    -----
+    The FIR controllers of T: order 1500 in §2.5 (Fig. 2.10), a 7th-order FIR in §3.6.3.
 
     Examples
     --------
@@ -278,7 +421,30 @@ def fir(order, delay=0, Ts=1.0):
 
 
 def integral(order, Ts=1.0):
-    """Integral structure ``(rho_0 + rho_1 q^-1 + ... + rho_order q^-order) / (1 - q^-1)`` (T §3.6.2)."""
+    """Integral structure ``(rho_0 + rho_1 q^-1 + ... + rho_order q^-order) / (1 - q^-1)``.
+
+    Parameters
+    ----------
+    order : int
+        Numerator order; the structure has ``order + 1`` parameters.
+    Ts : float, optional
+        Default sampling time of the controllers.
+
+    Returns
+    -------
+    Structure
+        The structure, with one integrator.
+
+    Raises
+    ------
+    InputError
+        If ``order`` is not a non-negative integer.
+
+    Notes
+    -----
+    T §3.6.2 uses ``integral(5)`` on the flexible transmission system; the reference model has
+    unit static gain, so ``1 - M`` has the zero at 1 that the integrator needs (Lemma 3.1, §3.2).
+    """
     if int(order) != order or order < 0:
         raise InputError(f"`order` must be a non-negative integer, got {order!r}.")
     n = int(order) + 1
@@ -286,16 +452,41 @@ def integral(order, Ts=1.0):
 
 
 def laguerre(n, pole, Ts=1.0, constant=True):
-    """Laguerre basis with pole ``pole`` (T §2.5: order 30, pole 0.8).
+    """Laguerre basis with pole ``pole``.
 
     With ``constant=True`` the first basis function is 1 (a direct feedthrough) and the other
     ``n - 1`` are the discrete Laguerre functions
     ``sqrt(1 - a^2) q^-1 (q^-1 - a)^(i-1) / (1 - a q^-1)^i``, ``i = 1..n-1``; with
     ``constant=False`` all ``n`` are Laguerre functions.
 
-    Frequency responses and filtering are computed from the factors, so any order is accurate; to
-    implement or evaluate ``K(rho)`` at high order use :meth:`Structure.realization` (the transfer function
-    of :meth:`Structure.controller` has an ill-conditioned expanded denominator).
+    Parameters
+    ----------
+    n : int
+        Number of basis functions (parameters).
+    pole : float
+        The pole ``a``, in ``(-1, 1)``.
+    Ts : float, optional
+        Default sampling time of the controllers.
+    constant : bool, optional
+        Whether the first basis function is the constant 1.
+
+    Returns
+    -------
+    Structure
+        The structure.
+
+    Raises
+    ------
+    InputError
+        If ``n`` is not a positive integer or ``pole`` is outside ``(-1, 1)``.
+
+    Notes
+    -----
+    T §2.5 uses "an orthogonal basis of Laguerre functions with poles in 0.8" of order 30
+    (Fig. 2.10), which T §2.1 (after (2.8)) allows as orthogonal basis functions.  Frequency
+    responses and filtering are computed from the factors, so any order is accurate; to implement
+    or evaluate ``K(rho)`` at high order use :meth:`Structure.realization` (the transfer function of
+    :meth:`Structure.controller` has an ill-conditioned expanded denominator).
     """
     if int(n) != n or n < 1:
         raise InputError(f"`n` must be a positive integer, got {n!r}.")
@@ -322,10 +513,34 @@ def laguerre(n, pole, Ts=1.0, constant=True):
 def fixed(num_fixed, den_fixed, order, Ts=1.0):
     """Free FIR numerator of order ``order`` times a fixed factor ``num_fixed/den_fixed``.
 
-    ``K(rho) = (rho_0 + ... + rho_order q^-order) num_fixed(q^-1) / den_fixed(q^-1)``; as K1 in
-    T §2.5 (a fixed notch and fixed poles).  Roots of ``den_fixed`` at 1 become integrators.
-    Complex-conjugate factors can be given as real polynomials, e.g. ``(1 - z q^-1)(1 - z* q^-1)
-    = 1 - 2 Re(z) q^-1 + |z|^2 q^-2``.
+    ``K(rho) = (rho_0 + ... + rho_order q^-order) num_fixed(q^-1) / den_fixed(q^-1)``.  Roots of
+    ``den_fixed`` at 1 become integrators.  Complex-conjugate factors can be given as real
+    polynomials, e.g. ``(1 - z q^-1)(1 - z* q^-1) = 1 - 2 Re(z) q^-1 + |z|^2 q^-2``.
+
+    Parameters
+    ----------
+    num_fixed, den_fixed : array_like
+        The fixed factor in q^-1 coefficients.
+    order : int
+        Order of the free numerator; the structure has ``order + 1`` parameters.
+    Ts : float, optional
+        Default sampling time of the controllers.
+
+    Returns
+    -------
+    Structure
+        The structure.
+
+    Raises
+    ------
+    InputError
+        If ``order`` is not a non-negative integer, or the fixed denominator has unstable roots
+        other than at 1.
+
+    Notes
+    -----
+    The structure of ``K_1`` in T §2.5: a second-order free numerator times a fixed notch
+    (zeros ``0.98 +- 0.15i``) over fixed poles ``0.95 +- 0.14i`` and ``0.7`` (twice).
     """
     if int(order) != order or order < 0:
         raise InputError(f"`order` must be a non-negative integer, got {order!r}.")
@@ -343,6 +558,30 @@ def pid(Ts, Tf=0.0, terms="pid"):
 
     ``K = Kp + Ki Ts / (1 - q^-1) + Kd (1 - q^-1) / (Tf + Ts - Tf q^-1)``: backward-Euler
     integral and a derivative filtered with time constant ``Tf`` (seconds).
+
+    Parameters
+    ----------
+    Ts : float
+        Sampling time (positive).
+    Tf : float, optional
+        Time constant of the derivative filter in seconds (non-negative).
+    terms : str, optional
+        Which terms, a combination of ``"p"``, ``"i"``, ``"d"`` (in the order P, I, D in ``rho``).
+
+    Returns
+    -------
+    Structure
+        The structure (with one integrator if ``"i"`` is in ``terms``).
+
+    Raises
+    ------
+    InputError
+        If ``Ts`` is not positive, ``Tf`` is negative or ``terms`` has other letters.
+
+    Notes
+    -----
+    Not in T: T's examples use FIR, Laguerre and fixed-factor structures.  A PID is linear in its
+    gains, so it fits (2.7); it serves the IFT comparison (B uses PID controllers).
     """
     if not np.isfinite(Ts) or Ts <= 0:
         raise InputError(f"`Ts` must be a positive sampling time, got {Ts!r}.")

@@ -51,6 +51,18 @@ def qtf(num, den, Ts):
     control.TransferFunction
         ``B(q^-1)/A(q^-1)`` with ``dt=Ts``.
 
+    Raises
+    ------
+    InputError
+        If a coefficient array is empty or not finite, ``a0 = 0`` or ``Ts`` is not positive.
+
+    Notes
+    -----
+    T writes every operator in the backward shift ``q^-1``, e.g. the controller
+    ``K(q^-1, rho) = beta^T(q^-1) rho`` of (2.7) and the plants of §3.6; ``qtf`` takes those
+    coefficients as printed.  The arrays are zero-padded to equal length so that python-control,
+    which works in powers of ``z``, sees the same system.
+
     Examples
     --------
     >>> G = qtf([0, 1], [1], 1)   # one-sample delay q^-1 = 1/z
@@ -73,12 +85,31 @@ def qtf(num, den, Ts):
 def qcoeffs(sys):
     """Coefficients ``(num, den)`` in powers of q^-1 of a discrete SISO transfer function.
 
-    Trailing zeros are removed and ``den[0]`` is normalised to 1.
+    Parameters
+    ----------
+    sys : control.TransferFunction or control.StateSpace
+        A discrete-time SISO system (anything :func:`as_tf` accepts without a sampling time).
+
+    Returns
+    -------
+    num, den : ndarray
+        ``B(q^-1)`` and ``A(q^-1)`` in ascending powers of ``q^-1``, trailing zeros removed and
+        ``den[0] = 1``.
 
     Raises
     ------
     InputError
         If the system is continuous-time, not SISO or not proper (not causal).
+
+    Notes
+    -----
+    The inverse of :func:`qtf`: the q^-1 form in which T writes systems (e.g. (2.7)), and in which
+    :func:`scipy.signal.lfilter` filters.
+
+    Examples
+    --------
+    >>> qcoeffs(qtf([0, 0.5], [1, -0.5], 1))
+    (array([0. , 0.5]), array([ 1. , -0.5]))
     """
     sys = as_tf(sys)
     bz = np.atleast_1d(np.asarray(sys.num[0][0], dtype=float))
@@ -103,9 +134,23 @@ def _trim(p):
 def as_tf(sys, Ts=None, name="system", check_dt=True):
     """Return ``sys`` as a discrete SISO :class:`control.TransferFunction`.
 
-    Accepts a TransferFunction, a StateSpace, a scalar (a static gain, needs ``Ts``) or a
-    ``(num, den)`` pair of q^-1 coefficients (needs ``Ts``).  With ``Ts`` given and ``check_dt``, a
-    system sampled with another ``dt`` is rejected (``dt=True``, "some discrete time", is accepted).
+    Parameters
+    ----------
+    sys : control.TransferFunction, control.StateSpace, float or tuple
+        A system, a scalar static gain (needs ``Ts``) or a ``(num, den)`` pair of q^-1 coefficients
+        (needs ``Ts``).
+    Ts : float, optional
+        Sampling time expected by the caller (of the data or the plant).
+    name : str, optional
+        Name of the argument, used in error messages.
+    check_dt : bool, optional
+        With ``Ts`` given, reject a system sampled with another ``dt`` (``dt=True``, "some discrete
+        time", is accepted).
+
+    Returns
+    -------
+    control.TransferFunction
+        The system, discrete-time and SISO.
 
     Raises
     ------
@@ -113,6 +158,10 @@ def as_tf(sys, Ts=None, name="system", check_dt=True):
         If ``sys`` is not SISO, continuous-time, sampled with another ``dt`` or not finite.
     InputTypeError
         If ``sys`` is none of the accepted types.
+
+    Notes
+    -----
+    Not in T: the input check behind every function that takes a system.
     """
     if isinstance(sys, control.StateSpace):
         sys = control.ss2tf(sys)
@@ -143,7 +192,22 @@ def as_tf(sys, Ts=None, name="system", check_dt=True):
 
 
 def polymul(*polys):
-    """Product of polynomials in q^-1 (coefficient arrays, ascending powers of q^-1)."""
+    """Product of polynomials in q^-1.
+
+    Parameters
+    ----------
+    *polys : array_like
+        Coefficient arrays in ascending powers of q^-1.
+
+    Returns
+    -------
+    ndarray
+        Coefficients of the product (``[1.]`` for no argument).
+
+    Notes
+    -----
+    Not in T: polynomial arithmetic for the uncancelled closed-loop polynomials (:func:`closed_loop`).
+    """
     out = np.ones(1)
     for p in polys:
         out = np.convolve(out, np.asarray(p, dtype=float))
@@ -151,7 +215,22 @@ def polymul(*polys):
 
 
 def polyadd(p, q):
-    """Sum of two polynomials in q^-1."""
+    """Sum of two polynomials in q^-1.
+
+    Parameters
+    ----------
+    p, q : array_like
+        Coefficient arrays in ascending powers of q^-1 (of any lengths).
+
+    Returns
+    -------
+    ndarray
+        Coefficients of ``p + q``, as long as the longer one.
+
+    Notes
+    -----
+    Not in T: polynomial arithmetic (see :func:`polymul`).
+    """
     p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
     n = max(p.size, q.size)
     return np.pad(p, (0, n - p.size)) + np.pad(q, (0, n - q.size))
@@ -164,7 +243,26 @@ def _polyval_q(p, w):
 
 
 def unit_root_multiplicity(p, tol=1e-9):
-    """Number of roots of the q^-1 polynomial ``p`` at q = 1 (factors ``1 - q^-1``)."""
+    """Number of roots of the q^-1 polynomial ``p`` at q = 1 (factors ``1 - q^-1``).
+
+    Parameters
+    ----------
+    p : array_like
+        Coefficients in ascending powers of q^-1.
+    tol : float, optional
+        Relative tolerance on ``|p(1)|`` (scaled by the largest coefficient and the length).
+
+    Returns
+    -------
+    int
+        The multiplicity of the root at 1.
+
+    Notes
+    -----
+    Counts integrators.  With ``n_i`` integrators in the loop ``K G``, T §3.2 needs ``1 - M`` to
+    have ``n_z >= n_i`` zeros at 1 for ``Delta(rho)`` (Theorem 3.1) to be stable; the stability
+    modules compare the two counts.
+    """
     p = _trim(p)
     m = 0
     scale = max(np.abs(p).max(), 1.0)
@@ -182,7 +280,26 @@ def _deflate(p):
 
 
 def remove_unit_roots(p, m):
-    """Divide the q^-1 polynomial ``p`` by ``(1 - q^-1)^m`` (exact roots at 1 assumed)."""
+    """Divide the q^-1 polynomial ``p`` by ``(1 - q^-1)^m``.
+
+    Parameters
+    ----------
+    p : array_like
+        Coefficients in ascending powers of q^-1; it must have (at least) ``m`` roots at 1.
+    m : int
+        Number of factors ``1 - q^-1`` to remove.
+
+    Returns
+    -------
+    ndarray
+        The quotient; the remainder, zero when the roots are there, is dropped without a check.
+
+    Notes
+    -----
+    Cancels integrators against the zeros at 1 of ``1 - M``, the cancellation that T §3.2 relies
+    on for ``Delta(rho)`` to be stable when ``K(rho)`` has an integrator (see
+    :func:`unit_root_multiplicity`).
+    """
     p = _trim(p)
     for _ in range(m):
         p, _ = _deflate(p)
@@ -192,7 +309,22 @@ def remove_unit_roots(p, m):
 def freqresp(sys, w):
     """Frequency response ``H(e^{jw})`` of a discrete system at ``w`` (rad/sample).
 
-    ``sys`` may be a transfer function or a ``(num, den)`` pair of q^-1 coefficients.
+    Parameters
+    ----------
+    sys : control.TransferFunction or tuple
+        A transfer function or a ``(num, den)`` pair of q^-1 coefficients.
+    w : array_like
+        Frequencies in rad/sample (multiply rad/s by ``Ts``).
+
+    Returns
+    -------
+    ndarray of complex
+        ``B(e^{-jw}) / A(e^{-jw})`` at each ``w``.
+
+    Notes
+    -----
+    T writes frequency responses as ``G(e^{-j omega})`` (e.g. the filter (2.33)): the q^-1
+    polynomials evaluated at ``q^-1 = e^{-j omega}``, which is what this computes.
     """
     if isinstance(sys, (tuple, list)):
         b, a = sys
@@ -202,7 +334,23 @@ def freqresp(sys, w):
 
 
 def is_proper(sys):
-    """True if the system is causal (proper)."""
+    """True if the system is causal (proper).
+
+    Parameters
+    ----------
+    sys : control.TransferFunction
+        A discrete SISO system.
+
+    Returns
+    -------
+    bool
+        Whether it can be written in powers of q^-1 (no more zeros than poles).
+
+    Notes
+    -----
+    Not in T as a test.  Only proper systems have a q^-1 form; T §2.1 asks more of the reference
+    model, which must be strictly proper (:func:`is_strictly_proper`).
+    """
     try:
         qcoeffs(sys)
         return True
@@ -211,7 +359,23 @@ def is_proper(sys):
 
 
 def is_strictly_proper(sys):
-    """True if the system has at least one sample of delay (``b0 = 0``)."""
+    """True if the system has at least one sample of delay (``b0 = 0``).
+
+    Parameters
+    ----------
+    sys : control.TransferFunction
+        A discrete SISO system.
+
+    Returns
+    -------
+    bool
+        Whether the q^-1 numerator starts with 0.
+
+    Notes
+    -----
+    T §2.1 requires a strictly proper reference model ``M``: then ``M != 1`` and the ideal
+    controller (2.3) exists, and ``K* G = M (1 - M)^-1`` is causal.
+    """
     b, _ = qcoeffs(sys)
     return b[0] == 0
 
@@ -223,7 +387,25 @@ def _roots_q(p):
 
 
 def is_stable(sys, margin=0.0):
-    """True if all poles are strictly inside the circle of radius ``1 - margin``."""
+    """True if all poles are strictly inside the circle of radius ``1 - margin``.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction or tuple
+        A transfer function or a ``(num, den)`` pair of q^-1 coefficients.
+    margin : float, optional
+        Stability margin: poles must satisfy ``|p| < 1 - margin``.
+
+    Returns
+    -------
+    bool
+        Whether the system is stable (a system without poles is).
+
+    Notes
+    -----
+    Not in T as a function: stability of ``M`` (T §2.1) and of ``Delta(rho)`` (condition 1 of
+    Theorem 3.1) are checked with it.
+    """
     _, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
     r = _roots_q(a)
     return bool(np.all(np.abs(r) < 1.0 - margin)) if r.size else True
@@ -232,8 +414,21 @@ def is_stable(sys, margin=0.0):
 def characteristic_polynomial(G, K):
     """Closed-loop characteristic polynomial ``A_G A_K + B_G B_K`` (q^-1 coefficients).
 
-    No cancellation is made, so hidden unstable modes (unstable pole-zero cancellations
-    between plant and controller) show up: its roots decide internal stability.
+    Parameters
+    ----------
+    G, K : control.TransferFunction
+        Plant and controller.
+
+    Returns
+    -------
+    ndarray
+        Coefficients in ascending powers of q^-1.
+
+    Notes
+    -----
+    No cancellation is made, so hidden unstable modes (unstable pole-zero cancellations between
+    plant and controller) show up: its roots decide internal stability, the property that
+    Theorem 3.1 guarantees and that the stability test of chapter 4 checks from data.
     """
     bg, ag = qcoeffs(G)
     bk, ak = qcoeffs(K)
@@ -241,7 +436,23 @@ def characteristic_polynomial(G, K):
 
 
 def is_stabilizing(G, K):
-    """True if ``K`` internally stabilises ``G`` in the loop of T Fig 2.2 (negative feedback)."""
+    """True if ``K`` internally stabilises ``G`` in negative feedback.
+
+    Parameters
+    ----------
+    G, K : control.TransferFunction
+        Plant and controller.
+
+    Returns
+    -------
+    bool
+        Whether every root of :func:`characteristic_polynomial` lies inside the unit circle.
+
+    Notes
+    -----
+    The loop of T Fig. 2.2 (``u = K (r - y)``).  This is the model-based truth against which the
+    data-driven guarantee of Theorem 3.1 and the test of chapter 4 are judged.
+    """
     r = _roots_q(characteristic_polynomial(G, K))
     return bool(np.all(np.abs(r) < 1.0)) if r.size else True
 
@@ -249,8 +460,21 @@ def is_stabilizing(G, K):
 def closed_loop(G, K):
     """Complementary sensitivity ``T = KG/(1+KG)`` and sensitivity ``S = 1/(1+KG)``.
 
-    Returned as transfer functions built from the uncancelled polynomials
-    ``T = B_G B_K / (A_G A_K + B_G B_K)``, ``S = A_G A_K / (A_G A_K + B_G B_K)``.
+    Parameters
+    ----------
+    G, K : control.TransferFunction
+        Plant and controller, with the sampling time of ``G``.
+
+    Returns
+    -------
+    T, S : control.TransferFunction
+        Built from the uncancelled polynomials ``T = B_G B_K / (A_G A_K + B_G B_K)`` and
+        ``S = A_G A_K / (A_G A_K + B_G B_K)``.
+
+    Notes
+    -----
+    ``T`` is the achieved closed loop ``K(rho) G / (1 + K(rho) G)`` that the model reference
+    criterion (2.1) compares with ``M``; for ``K = K*``, ``T = M`` (2.2) and ``S = 1 - M`` (2.4).
     """
     bg, ag = qcoeffs(G)
     bk, ak = qcoeffs(K)
@@ -259,7 +483,27 @@ def closed_loop(G, K):
 
 
 def lsim(sys, u, zi=None):
-    """Response of a discrete system to ``u`` from zero initial state (``scipy.signal.lfilter``)."""
+    """Response of a discrete system to ``u`` from zero initial state (``scipy.signal.lfilter``).
+
+    Parameters
+    ----------
+    sys : control.TransferFunction or tuple
+        A transfer function or a ``(num, den)`` pair of q^-1 coefficients.
+    u : array_like
+        Input samples.
+    zi : None
+        Not used: the initial state is always zero (the argument is accepted and ignored).
+
+    Returns
+    -------
+    ndarray
+        Output samples, as many as ``u``.
+
+    Notes
+    -----
+    Not in T: the time-domain filtering behind T's signals, e.g. ``eps_c = L [M r - K(rho)(1 - M) y]``
+    of (2.10).
+    """
     b, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
     return signal.lfilter(b, a, np.asarray(u, dtype=float))
 
@@ -267,15 +511,30 @@ def lsim(sys, u, zi=None):
 def lsim_periodic(sys, u_period):
     """Periodic steady-state response to the periodic input whose one period is ``u_period``.
 
-    Computed exactly in the frequency domain, ``Y_k = H(e^{j w_k}) U_k`` with
-    ``w_k = 2 pi k / Np`` (no transient).  The system may have poles on the unit circle only at
-    lines where the input has no energy (e.g. an integrator with a zero-mean input; its DC
-    output level is then set to zero).
+    Parameters
+    ----------
+    sys : control.TransferFunction or tuple
+        A transfer function or a ``(num, den)`` pair of q^-1 coefficients.
+    u_period : array_like
+        One period (``Np`` samples) of the input.
+
+    Returns
+    -------
+    ndarray
+        One period of the output in periodic steady state.
 
     Raises
     ------
     InputError
         If the system has a pole on the unit circle at an excited line, or poles outside it.
+
+    Notes
+    -----
+    Computed exactly in the frequency domain, ``Y_k = H(e^{j w_k}) U_k`` with ``w_k = 2 pi k / Np``
+    (no transient): the steady state that T §2.4.4 assumes for periodic data, where the
+    correlations and spectra are those of one period ((2.15), (2.16)).  The system may have poles on
+    the unit circle only at lines where the input has no energy (e.g. an integrator with a
+    zero-mean input; its DC output level is then set to zero).
     """
     b, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
     u = np.asarray(u_period, dtype=float)
@@ -304,14 +563,51 @@ def lsim_periodic(sys, u_period):
 
 
 def freq_grid(Ts=1.0, n=2000, wmin=None, wmax=None):
-    """Logarithmic frequency grid in rad/s up to the Nyquist frequency ``pi/Ts``."""
+    """Logarithmic frequency grid in rad/s up to the Nyquist frequency ``pi/Ts``.
+
+    Parameters
+    ----------
+    Ts : float, optional
+        Sampling time.
+    n : int, optional
+        Number of frequencies.
+    wmin, wmax : float, optional
+        Grid limits in rad/s; by default ``wmax = pi/Ts`` and ``wmin = wmax / 1000``.
+
+    Returns
+    -------
+    ndarray
+        ``n`` frequencies in rad/s, log-spaced.
+
+    Notes
+    -----
+    Not in T: the axis of the magnitude plots, such as T Fig. 3.2.
+    """
     wmax = np.pi / Ts if wmax is None else wmax
     wmin = wmax * 1e-3 if wmin is None else wmin
     return np.logspace(np.log10(wmin), np.log10(wmax), n)
 
 
 def dft_frequencies(Np, half=True):
-    """DFT frequencies ``w_k = 2 pi k / Np`` (rad/sample), ``k = 0..floor((Np-1)/2)`` if ``half``."""
+    """DFT frequencies ``w_k = 2 pi k / Np`` (rad/sample).
+
+    Parameters
+    ----------
+    Np : int
+        Period length.
+    half : bool, optional
+        If True, only ``k = 0..floor((Np-1)/2)``; otherwise ``k = 0..Np-1``.
+
+    Returns
+    -------
+    ndarray
+        The frequencies in rad/sample.
+
+    Notes
+    -----
+    The lines of the periodic spectrum (2.16); ``half=True`` gives the lines at which (3.16)
+    places its stability constraints.
+    """
     k = np.arange((Np - 1) // 2 + 1 if half else Np)
     return 2 * np.pi * k / Np
 
@@ -319,8 +615,22 @@ def dft_frequencies(Np, half=True):
 def h2norm2(num, den, n=1 << 16):
     """Squared H2 norm ``(1/2pi) int |H(e^{jw})|^2 dw`` of a stable discrete system.
 
-    Evaluated with the rectangle rule on ``n`` equally spaced frequencies, which for a stable
-    rational function is exact up to the aliasing of its impulse response
+    Parameters
+    ----------
+    num, den : array_like
+        q^-1 coefficients of a stable system.
+    n : int, optional
+        Number of equally spaced frequencies on ``[0, 2 pi)``.
+
+    Returns
+    -------
+    float
+        The squared norm.
+
+    Notes
+    -----
+    The norm of the criteria (2.1) and (2.6).  The rectangle rule on ``n`` equally spaced
+    frequencies is exact for a stable rational function up to the aliasing of its impulse response
     (error of order ``|pole|^n``).
     """
     w = 2 * np.pi * np.arange(n) / n
@@ -329,10 +639,27 @@ def h2norm2(num, den, n=1 << 16):
 
 
 def hinfnorm(sys, n=1 << 14):
-    """H-infinity norm on a dense uniform grid of ``n`` frequencies in [0, pi].
+    """H-infinity norm on a dense uniform grid, refined around the peak.
 
-    Returns ``(norm, w_peak)`` with ``w_peak`` in rad/sample.  The grid is refined around the
-    peak by a golden-section search.
+    Parameters
+    ----------
+    sys : control.TransferFunction or tuple
+        A transfer function or a ``(num, den)`` pair of q^-1 coefficients.
+    n : int, optional
+        Number of grid frequencies in ``[0, pi]``.
+
+    Returns
+    -------
+    norm : float
+        ``max_w |H(e^{jw})|``.
+    w_peak : float
+        Where the maximum is, in rad/sample.
+
+    Notes
+    -----
+    The norm of the stability condition ``delta(rho) = ||Delta(rho)||_inf`` of (3.4).  A bounded
+    golden-section search between the neighbours of the largest grid value refines the peak; the
+    result is a lower bound that can miss a peak narrower than the grid.
     """
     from scipy.optimize import minimize_scalar
 
@@ -352,10 +679,29 @@ def hinfnorm(sys, n=1 << 14):
 def check_model(M, Ts, name="M"):
     """Validate a reference model and return its q^-1 coefficients ``(num, den)``.
 
+    Parameters
+    ----------
+    M : control.TransferFunction or tuple
+        The reference model (or ``Ms``), or a ``(num, den)`` pair.
+    Ts : float or None
+        Sampling time of the data; ``M`` must have this ``dt`` (or ``dt=True``).
+    name : str, optional
+        Name of the argument, used in error messages.
+
+    Returns
+    -------
+    num, den : ndarray
+        The q^-1 coefficients of ``M``.
+
     Raises
     ------
     InputError
         If ``M`` is not proper, not stable, or sampled with another ``Ts`` than the data.
+
+    Notes
+    -----
+    T §2.1 asks for a stable, strictly proper ``M``.  This check enforces stability and
+    properness only: strict properness is not checked here.
     """
     M = as_tf(M, Ts, name, check_dt=False)          # dt is checked below, after properness and stability
     if not is_proper(M):
@@ -373,5 +719,21 @@ def check_model(M, Ts, name="M"):
 
 
 def one_minus(num, den):
-    """Coefficients of ``1 - num/den`` as ``(den - num, den)``."""
+    """Coefficients of ``1 - num/den`` as ``(den - num, den)``.
+
+    Parameters
+    ----------
+    num, den : array_like
+        q^-1 coefficients of ``M``.
+
+    Returns
+    -------
+    num, den : ndarray
+        q^-1 coefficients of ``1 - M``.
+
+    Notes
+    -----
+    ``1 - M`` is the ideal sensitivity (2.4); it filters ``y`` in every error signal of T, e.g.
+    (2.10), (3.6).
+    """
     return _trim(polyadd(den, -np.asarray(num, dtype=float))), np.asarray(den, dtype=float)

@@ -56,8 +56,43 @@ def _filter_signals(x, y, structure, mn, md, lnum, lden, cyclic):
 def vrft_problem(experiment, M, structure, *, L=None, instrument_experiment=None, model=None, cyclic=None):
     """The VRFT criterion as a :class:`~ddmrc.solve.LinearProblem`.
 
-    Returns ``(problem, kind)`` with ``kind`` one of ``"least squares"``, ``"IV (repeated experiment)"``,
-    ``"IV (model)"``.  Parameters as in :func:`vrft`.
+    Parameters
+    ----------
+    experiment : Experiment
+        The data (``u`` is the plant input: ``r`` in open loop, ``u2`` in closed loop).
+    M : control.TransferFunction
+        Reference model.
+    structure : Structure
+        Controller parameterisation.
+    L : control.TransferFunction, optional
+        Filter of the error; default ``1 - M``.
+    instrument_experiment : Experiment, optional
+        A repeated experiment with the same input, for instruments.
+    model : control.TransferFunction, optional
+        A plant model, for instruments from its simulated output.
+    cyclic : bool, optional
+        Filter cyclically (periodic steady state); default: whether the data are periodic.
+
+    Returns
+    -------
+    problem : LinearProblem
+        ``||Phi^T rho - s||^2`` (least squares) or ``||(1/N) Z Phi^T rho - (1/N) Z s||^2`` (IV).
+    kind : str
+        ``"least squares"``, ``"IV (repeated experiment)"`` or ``"IV (model)"``.
+
+    Raises
+    ------
+    InputError
+        If both instrument sources are given, the repeated experiment has another input or length,
+        or ``cyclic=True`` is asked for non-periodic data.
+    InputTypeError
+        If ``experiment``, ``structure`` or ``instrument_experiment`` has the wrong type.
+
+    Notes
+    -----
+    ``s = L M u`` and ``phi = L beta (1 - M) y``: with ``L = 1 - M`` the regression (2.19)-(2.20),
+    solved by least squares (2.23) or with the instruments of T §5.1.2, (5.4) with a second
+    experiment (5.7) or with ``zeta = beta (1 - M)^2 G-hat r`` ("identification of the plant").
     """
     exp = experiment
     if not isinstance(exp, Experiment):
@@ -147,8 +182,11 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
         Stability constraint bound (3.16)/(3.10), estimated from all data (both experiments).
     Ms : control.TransferFunction, optional
         Model of the stability condition (default ``M`` for open-loop data).
-    frequencies, l2, solver, method
+    frequencies, solver, method
         As in :func:`ddmrc.cbt`.
+    l2 : int, optional
+        Spectral window half-width of the stability constraint for non-periodic data; default
+        ``max(n_params, min(N // 10, 100))`` (not ``l1`` as in :func:`ddmrc.cbt`: VRFT has no ``l1``).
     cyclic : bool, optional
         Filter periodic data cyclically, i.e. in periodic steady state (default for periodic data);
         ``False`` filters from rest with ``scipy.signal.lfilter`` as the original VRFT.
@@ -156,6 +194,7 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
     Returns
     -------
     TuningResult
+        The controller, the criterion value and the stability estimate ``delta-hat``.
 
     Raises
     ------
@@ -171,8 +210,11 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
 
     Notes
     -----
-    With instruments and ``delta_N``, the constrained problem minimises the squared IV residual
-    ``||(1/N) Z^T (s - Phi rho)||^2``, whose unconstrained minimiser is the IV estimate (5.7).
+    T §3.6.2 ("Guaranteeing stability for VRFT", Fig. 3.3) adds the stability constraints to VRFT
+    with instruments; T §5.1.2 gives the IV estimate (5.4) and, for a repeated experiment, (5.7),
+    with asymptotic covariance (5.5).  With instruments and ``delta_N``, the constrained problem
+    minimises the squared IV residual ``||(1/N) Z^T (s - Phi rho)||^2``, whose unconstrained
+    minimiser is the IV estimate (5.7).
     """
     t0 = time.perf_counter()
     delta_N = check_delta_N(delta_N)
