@@ -180,7 +180,9 @@ class _Program:
         e_hist = [f"e_{i}" for i in range(1, nb)]
         self.states += e_hist
         e_terms = [(b[0], "e")] + [(b[i], f"e_{i}") for i in range(1, nb)]
-        inner = "du" if m == 1 else f"d{m}u" if m else "u"
+        # the signal of the filter num/d: du (d2u, ...) in velocity form; u in the direct form, or the
+        # unclamped w when the direct form is clamped (its state stays unclamped)
+        inner = "du" if m == 1 else f"d{m}u" if m else ("w" if limits is not None else "u")
         # the filter b/d, in direct form I, on signal `inner`
         w_hist = [f"{inner}_{j}" for j in range(1, d.size)]
         self.states += [h for h in w_hist]
@@ -196,6 +198,8 @@ class _Program:
                 self.temps.append(tgt)
             self.states.append(f"{tgt}_1")
             self.body.append(("sum", tgt, [(1.0, src)], f"{tgt}_1"))
+        if inner == "w":
+            self.body.append(("sum", "u", [(1.0, "w")], None))
         if limits is not None:
             self.body.append(("clamp", "u", limits[0], limits[1]))
         # shifts: oldest first
@@ -220,7 +224,8 @@ class _Program:
 
 def _describe(co, prog, Ts_text):
     ints = f"; {co.n_int} integrator(s)" if co.n_int else ""
-    lines = [f"K(q^-1) = ({_poly_text(co.num)}) / ({_poly_text(co.den)}){ints}"]
+    frac = f"({_poly_text(co.num)})" + ("" if co.den.size == 1 else f" / ({_poly_text(co.den)})")
+    lines = [f"K(q^-1) = {frac}{ints}"]
     if prog.form == "velocity":
         d = prog.reduced_den
         inner = "du" if co.n_int == 1 else f"d{co.n_int}u"
