@@ -124,12 +124,14 @@ def optimal_rho(G, M, structure, *, F=None, excitation=None, n_grid=1 << 14):
     G, M : control.TransferFunction
         Plant and reference model (discrete, same sampling time).
     structure : Structure
+        Controller parameterisation.
     F : control.TransferFunction, optional
         Weighting filter of (2.1) (default 1).
     excitation : None, control.TransferFunction or array_like
         ``None`` (default): ``J`` itself (2.6).  Otherwise the spectrum weighting ``Phi_r`` of a shaping
         filter or of one period of a periodic signal, as in :func:`spectral_terms`.
     n_grid : int
+        Number of frequencies of the midpoint rule.
 
     Returns
     -------
@@ -142,6 +144,12 @@ def optimal_rho(G, M, structure, *, F=None, excitation=None, n_grid=1 << 14):
     InputError
         If ``1 - M`` lacks the zeros at 1 that the structure's integrators need (``J`` is then
         unbounded), or on a bad ``n_grid``.
+
+    Notes
+    -----
+    ``rho_0`` of (2.9), the limit of the consistent estimators (CbT: Theorems 2.1-2.3) and the
+    reference against which T chapter 5 measures accuracy.  It needs the plant, so it serves
+    simulations and tests, not tuning.
 
     Examples
     --------
@@ -184,10 +192,30 @@ def optimal_rho(G, M, structure, *, F=None, excitation=None, n_grid=1 << 14):
 class SpectralTerms:
     """Matrices of T chapter 5 for a known plant (see :func:`spectral_terms`).
 
-    ``R0`` (5.6)/(5.28), ``C1`` (5.2), ``C2``, ``C3`` (5.6)/(5.25), ``C4`` (the EIV cross term, see the module
-    notes), ``rho0``, the noise variance ``sigma2`` and whether the excitation is periodic.  ``C3`` and
-    ``C4`` include ``sigma^2`` (they are expectations over the noise, as in T); ``C3_lines`` and
-    ``C4_lines`` are the same terms on the DFT lines of a periodic excitation (None otherwise).
+    Attributes
+    ----------
+    rho0 : ndarray
+        ``rho_0`` (:func:`optimal_rho`).
+    R0 : ndarray
+        ``R_0`` of (5.6) and (5.28).
+    C1 : ndarray
+        ``C_1`` of (5.2).
+    C2 : ndarray
+        ``C_2`` of (5.6).
+    C3 : ndarray
+        ``C_3`` of (5.6) and (5.25).
+    C4 : ndarray
+        The EIV cross term (module notes).
+    sigma2 : float
+        Noise variance ``sigma^2``.
+    periodic : bool
+        Whether the excitation is periodic.
+    C3_lines, C4_lines : ndarray or None
+        ``C_3`` and ``C_4`` on the DFT lines of a periodic excitation (None otherwise).
+
+    Notes
+    -----
+    ``C3`` and ``C4`` include ``sigma^2`` (they are expectations over the noise, as in T (5.6)).
     Private fields hold the frequency responses for :func:`p_c`.
     """
 
@@ -445,7 +473,8 @@ def p_iv(G=None, M=None, structure=None, *, sigma2=1.0, Hv=None, excitation=None
 
     Notes
     -----
-    Spectral integrals; ``C_3`` over the continuous noise spectrum (the two experiments' noises are
+    T §5.1.2, Case C1: the instruments of a second experiment with the same input.  Spectral
+    integrals; ``C_3`` over the continuous noise spectrum (the two experiments' noises are
     independent, so only the pairing of the instrument noise with itself and of the equation error with
     itself enters).
     """
@@ -542,8 +571,11 @@ def p_c(G=None, M=None, structure=None, *, l1, instruments="two-sided", L="1-M",
 
     Notes
     -----
-    ``Q`` and ``S`` are the correlations of the module notes at the instrument lags, by spectral
-    integral (line sums for a periodic excitation, where ``l1 <= (Np - 1)/2`` as in :func:`ddmrc.cbt`).
+    T §5.1.4, Case C1: the covariance of an extended instrumental-variable estimate, with
+    ``Q = lim 1/N sum zeta phi_0^T`` and ``S = lim 1/N sum [H* zeta][H* zeta]^T``.  ``Q`` and ``S`` are the
+    correlations of the module notes at the instrument lags, by spectral integral (line sums for a
+    periodic excitation, where ``l1 <= (Np - 1)/2`` as in :func:`ddmrc.cbt`).  It does not include the
+    finite-data bias (2.44).
     For periodic data ddmrc's CbT works on the averaged period, whose noise has variance
     ``sigma^2 / n_p``; the covariance of ``sqrt(N)(rho-hat - rho_0)`` is the same.
     """

@@ -240,9 +240,29 @@ def _hinf_fn(fun, n=1 << 14):
 def criterion_J(G, M, K, F=None):
     """Approximate model reference criterion (2.6) ``||F(1 - M)(M - K(1 - M)G)||_2^2``.
 
-    ``inf`` when the error filter is unstable (e.g. an integrator in ``K`` without a zero of
-    ``1 - M`` at 1).  The value is computed from the factors' frequency responses (see
-    :func:`_factor_resp`), stability from the cancelled transfer function.
+    Parameters
+    ----------
+    G : control.TransferFunction
+        The plant.
+    M : control.TransferFunction
+        Reference model.
+    K : control.TransferFunction
+        The controller.
+    F : control.TransferFunction, optional
+        Weighting filter (default 1).
+
+    Returns
+    -------
+    float
+        ``J``; ``inf`` when the error filter is unstable (e.g. an integrator in ``K`` without a zero
+        of ``1 - M`` at 1).
+
+    Notes
+    -----
+    The convex approximation (2.6) of (2.1), obtained by replacing the achieved sensitivity with
+    the ideal one (2.4); every data-driven criterion of T estimates it (e.g. (2.37)).  The value is
+    computed from the factors' frequency responses, stability from the cancelled transfer
+    function.
     """
     m = _rat(M, name="M")
     one = one_minus(*m)
@@ -259,7 +279,29 @@ def criterion_J(G, M, K, F=None):
 
 
 def criterion_Jmr(G, M, K, F=None):
-    """Model reference criterion (2.1) ``||F(M - KG/(1 + KG))||_2^2`` (``inf`` if ``K`` does not stabilise ``G``)."""
+    """Model reference criterion (2.1) ``||F(M - KG/(1 + KG))||_2^2``.
+
+    Parameters
+    ----------
+    G : control.TransferFunction
+        The plant.
+    M : control.TransferFunction
+        Reference model.
+    K : control.TransferFunction
+        The controller.
+    F : control.TransferFunction, optional
+        Weighting filter (default 1).
+
+    Returns
+    -------
+    float
+        ``J_mr``; ``inf`` if ``K`` does not stabilise ``G``.
+
+    Notes
+    -----
+    The (non-convex) objective (2.1) that T approximates by (2.6); the measured counterpart is
+    :func:`jmr_hat`.
+    """
     if not is_stabilizing(G, K):
         return np.inf
     (bg, ag), (bk, ak) = _rat(G, name="G"), _rat(K, name="K")
@@ -301,8 +343,29 @@ def _delta_stable(ms, k, one, g, tol=1e-7):
 def delta(Ms, G, K, n=1 << 14):
     """``delta = ||Ms - K(1 - Ms)G||_inf`` of Theorem 3.1 and the peak frequency (rad/sample).
 
-    Returns ``(inf, nan)`` if ``Delta`` is unstable (Condition 1 of Theorem 3.1 fails).  Stability and
-    the norm are both computed factor by factor (see :func:`_delta_stable`, :func:`_factor_resp`).
+    Parameters
+    ----------
+    Ms : control.TransferFunction
+        Model of the stability condition (``M`` in open loop, Lemma 3.1).
+    G : control.TransferFunction
+        The plant.
+    K : control.TransferFunction
+        The controller.
+    n : int, optional
+        Grid size of the H-infinity norm (see :func:`ddmrc.systems.hinfnorm`).
+
+    Returns
+    -------
+    delta : float
+        The norm; ``inf`` if ``Delta`` is unstable (Condition 1 of Theorem 3.1 fails).
+    w_peak : float
+        Where the peak is (rad/sample); ``nan`` if ``Delta`` is unstable.
+
+    Notes
+    -----
+    ``delta(rho)`` of (3.4), the true value that the data estimate by (3.7) or (3.15).  Theorem 3.1
+    guarantees stability when ``Delta`` is stable and ``delta < 1``.  Stability and the norm are both
+    computed factor by factor, so that integrators cancel exactly against zeros of ``1 - Ms``.
     """
     ms = _rat(Ms, name="Ms")
     k, one, g = _rat(K, name="K"), one_minus(*ms), _rat(G, name="G")
@@ -313,14 +376,57 @@ def delta(Ms, G, K, n=1 << 14):
 
 
 def achieved(G, K, w):
-    """Achieved ``T(e^{jw})`` and ``S(e^{jw})`` at ``w`` (rad/sample)."""
+    """Achieved ``T(e^{jw})`` and ``S(e^{jw})`` at ``w`` (rad/sample).
+
+    Parameters
+    ----------
+    G : control.TransferFunction
+        The plant.
+    K : control.TransferFunction
+        The controller.
+    w : array_like
+        Frequencies in rad/sample.
+
+    Returns
+    -------
+    T, S : ndarray of complex
+        Complementary sensitivity ``KG/(1 + KG)`` and sensitivity ``1/(1 + KG)`` at ``w``.
+
+    Notes
+    -----
+    ``T`` is what T's magnitude plots compare with ``M`` (e.g. Fig. 3.2), ``S`` the sensitivity that
+    (2.6) approximates by ``1 - M`` (2.4).
+    """
     T, S = closed_loop(as_tf(G), as_tf(K))
     return freqresp(T, w), freqresp(S, w)
 
 
 @dataclass
 class Evaluation:
-    """Exact properties of a controller on a known plant (see :func:`evaluate`)."""
+    """Exact properties of a controller on a known plant (see :func:`evaluate`).
+
+    Attributes
+    ----------
+    stable : bool
+        Whether ``K`` internally stabilises ``G``.
+    J : float
+        Approximate criterion (2.6) (:func:`criterion_J`).
+    J_mr : float
+        Model reference criterion (2.1) (:func:`criterion_Jmr`).
+    delta : float
+        ``delta = ||Ms - K(1 - Ms)G||_inf`` (3.4) (:func:`delta`).
+    delta_w : float
+        Frequency of its peak (rad/sample).
+    w : ndarray
+        Frequencies (rad/sample) of ``T`` and ``S``.
+    T, S : ndarray of complex
+        Achieved complementary sensitivity and sensitivity at ``w``.
+
+    Notes
+    -----
+    The model-based truth for simulated plants, against which T's examples (§3.6, §5.2.2) judge the
+    data-driven designs.
+    """
 
     stable: bool
     J: float
@@ -341,13 +447,28 @@ def evaluate(G, M, K, *, Ms=None, F=None, w=None):
 
     Parameters
     ----------
-    G, M, K : control.TransferFunction
+    G : control.TransferFunction
+        The plant.
+    M : control.TransferFunction
+        Reference model.
+    K : control.TransferFunction
+        The controller.
     Ms : control.TransferFunction, optional
         Model of the stability condition (default ``M``).
     F : control.TransferFunction, optional
         Weight of the criteria.
     w : array_like, optional
         Frequencies (rad/sample) of ``T`` and ``S``; default 500 log-spaced points up to pi.
+
+    Returns
+    -------
+    Evaluation
+        Stability, ``J`` (2.6), ``J_mr`` (2.1), ``delta`` (3.4) and the achieved ``T`` and ``S``.
+
+    Notes
+    -----
+    What T reports for its simulated examples: achieved ``J(rho)`` (Tables 5.1-5.3), stability
+    and the achieved closed loop (Fig. 3.2, Fig. 3.3).
     """
     w = np.logspace(-3, np.log10(np.pi), 500) if w is None else np.asarray(w, dtype=float)
     st = is_stabilizing(as_tf(G), as_tf(K))
@@ -359,7 +480,7 @@ def evaluate(G, M, K, *, Ms=None, F=None, w=None):
 def measured_T(experiment, lines=None):
     """Measured complementary sensitivity ``T-hat = -U1 / R`` from periodic closed-loop data.
 
-    With the excitation ``r`` added at the plant input (T Fig 2.2, 2.8) and ``u1 = K(ref - y)``, the
+    With the excitation ``r`` added at the plant input (T Fig. 2.2, 2.8) and ``u1 = K(ref - y)``, the
     transfer function from ``r`` to ``-u1`` is ``KG/(1 + KG)``.  A reference between the excited lines
     (T §2.5) does not disturb it.
 
@@ -381,6 +502,10 @@ def measured_T(experiment, lines=None):
     ------
     InputError
         For open-loop or non-periodic data.
+
+    Notes
+    -----
+    The measured FRF of the complementary sensitivity in T Fig. 2.11, 2.13 and 2.16.
     """
     from .exceptions import InputError
     from .signals import frf_periodic
@@ -392,10 +517,7 @@ def measured_T(experiment, lines=None):
 
 
 def jmr_hat(experiment, M, lines=None):
-    """Data-based model reference criterion ``J-hat_mr = sum_k |M(e^{jw_k}) - T-hat(e^{jw_k})|^2`` (T §2.5).
-
-    T approximates ``J_mr`` (2.1) by this sum over the lines of the measured frequency response
-    (T §2.5, Fig 2.16; the FAMMDD paper, Fig 13).
+    """Data-based model reference criterion ``J-hat_mr = sum_k |M(e^{jw_k}) - T-hat(e^{jw_k})|^2``.
 
     Parameters
     ----------
@@ -409,6 +531,13 @@ def jmr_hat(experiment, M, lines=None):
     Returns
     -------
     float
+        The sum over the lines.
+
+    Notes
+    -----
+    T §2.5 approximates ``J_mr`` (2.1) by this sum over the lines of the measured frequency response
+    (Fig. 2.16: ``J-hat_mr(K_2) = 93.9 < J-hat_mr(K_ls) = 104.2``; also the FAMMDD paper, P Fig 13).
+    T writes the square of the difference; for complex values ddmrc takes the squared modulus.
     """
     w, T = measured_T(experiment, lines=lines)
     return float(np.sum(np.abs(freqresp(as_tf(M, experiment.Ts, "M"), w) - T) ** 2))

@@ -401,6 +401,12 @@ class BJResult:
         The initial polynomials (``b`` without the delay zeros, ``f``, ``c``, ``d``).
     time : float
         Seconds in the nonlinear least squares (initialisation excluded).
+
+    Notes
+    -----
+    Not in T as a class: a Box-Jenkins fit (Ljung §7.4).  T §5.2.2 uses the Box-Jenkins structure
+    for PEM (instead of the tailor-made noise model ``K(rho) H`` of (2.22)) and for the inverse of the
+    controller ("Inv"); :func:`pem` and :func:`inverse_controller` share the engine behind this fit.
     """
 
     b: np.ndarray
@@ -424,11 +430,33 @@ class BJResult:
         return np.concatenate([self.b[self.nk:], self.f[1:], self.c[1:], self.d[1:]])
 
     def G(self, Ts=1.0):
-        """The plant model ``B/F`` as a :class:`control.TransferFunction`."""
+        """The plant model ``B/F`` as a :class:`control.TransferFunction`.
+
+        Parameters
+        ----------
+        Ts : float, optional
+            Sampling time.
+
+        Returns
+        -------
+        control.TransferFunction
+            ``B(q^-1) / F(q^-1)``, the input delay included.
+        """
         return qtf(self.b, self.f, Ts)
 
     def H(self, Ts=1.0):
-        """The noise model ``C/D`` as a :class:`control.TransferFunction`."""
+        """The noise model ``C/D`` as a :class:`control.TransferFunction`.
+
+        Parameters
+        ----------
+        Ts : float, optional
+            Sampling time.
+
+        Returns
+        -------
+        control.TransferFunction
+            ``C(q^-1) / D(q^-1)``.
+        """
         return qtf(self.c, self.d, Ts)
 
     def __repr__(self):

@@ -70,6 +70,7 @@ class ValidationResult:
     frequencies : numpy.ndarray
         Constraint frequencies ``w_k`` (rad/sample).
     delta_N : float
+        The bound of Proposition 4.1.
     case : str
         ``"a"``, ``"b"`` or ``"c"`` (Lemma 4.1).
     unit_gain : bool
@@ -78,6 +79,15 @@ class ValidationResult:
         ``"periodic (3.15)"`` or ``"windowed (3.7)"``.
     n_experiments : int
         Number of (closed-loop) experiments combined (Lemma 4.2); 1 otherwise.
+    info : dict
+        Details: ``dc_zeros`` (the number of zeros at 1 imposed on ``X`` or ``1 - X``) and what the
+        estimate used (lines and period, or the window ``l2``).
+
+    Notes
+    -----
+    ``bool(result)`` is ``validated``.  By Theorem 4.2 a validated controller stabilises the plant
+    asymptotically (``N, N_p -> infinity``); for finite data the margin ``delta_N - gamma`` must
+    cover the estimation error (T §4.3, "Guaranteeing stability for a finite number of data").
     """
 
     gamma: float
@@ -115,6 +125,18 @@ def dc_rows(X, n):
     Returns
     -------
     numpy.ndarray, shape (n, X.n_params)
+        The rows, as equality constraints ``T rho = t`` on ``X(rho)``.
+
+    Raises
+    ------
+    InputError
+        If ``X`` has integrators.
+
+    Notes
+    -----
+    T §4.1: with integrators in ``G`` or ``K``, ``G(1 - Ms)`` and ``K G (1 - Ms)`` are stable only if
+    the poles at 1 are zeros of ``1 - Ms``; for one integrator this is a unit static gain of ``X``.
+    These rows impose as many zeros at 1 as needed.
     """
     from numpy.polynomial import polynomial as P
 
