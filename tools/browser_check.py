@@ -1,0 +1,569 @@
+"""Open every page of the built book in headless Chromium and check that it works offline.
+
+Usage::
+
+    python tools/browser_check.py [HTML_DIR] [--artefacts DIR] [--screenshot PAGE ...] [--chromium PATH]
+
+``HTML_DIR`` (default ``_build/html``) is served on 127.0.0.1 (a free port, by a threaded
+``http.server`` in this process) and every ``.html`` page of the build (all of them except files in
+folders whose name starts with ``_`` or ``.``, e.g. the theme's templates in ``_static``) is opened in
+one headless Chromium (Debian's ``chromium`` found on PATH, driven by Playwright; Playwright's own
+browsers are never downloaded). A page fails when
+
+* the browser logs a console message of type ``error`` or an uncaught exception;
+* a request fails, a response has HTTP status >= 400, or a request goes to any host other than
+  127.0.0.1 (such requests are aborted before they leave the machine, and reported);
+* it contains math (elements of class ``math``) and MathJax 3 has not typeset every one of them
+  (each must contain an ``mjx-container``), or MathJax reports a TeX error (``mjx-merror``) or an
+  undefined macro (drawn in red by MathJax's ``noundefined`` extension);
+* an ``<img>`` has not loaded (``complete && naturalWidth > 0``; lazy images are made eager first);
+* a citation renders empty (``[]``: sphinxcontrib-bibtex found its key in no ``{bibliography}``);
+* a link into the site (relative, or to 127.0.0.1) names a file that does not exist, or a
+  ``#fragment`` that is not an ``id`` (or ``<a name>``) of its target page.
+
+Links to other hosts are not followed (the check is offline); they are counted in the summary.
+``search.html``, if present, is also opened with a query (``--search``) that must find a result.
+
+Full-page screenshots of the ``--screenshot`` pages (default: the introduction and one chapter
+notebook) and a JSON summary (``browser_check.json``: per-page counts of maths, images and links,
+and the failures) are written to ``--artefacts`` (default ``_build/artefacts``).
+
+Exit status: 0 if every check passed, 1 if any failed (the failures are listed), 2 if the check
+could not run (no such folder, no pages, no chromium).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import html.parser
+import json
+import os
+import re
+import shutil
+import sys
+import threading
+import time
+from collections import defaultdict
+from contextlib import contextmanager
+from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
+from pathlib import Path
+from urllib.parse import unquote, urljoin, urlsplit
+
+HOST = "127.0.0.1"
+DEFAULT_SCREENSHOTS = ("book/intro.html", "notebooks/ch03_delay.html")
+DEFAULT_SEARCH = "controller"
+SUMMARY_NAME = "browser_check.json"
+# Schemes that never reach the network (the page's own data, or navigation that is not a request).
+LOCAL_SCHEMES = {"data", "blob", "about", "javascript", "mailto", "tel"}
+_REFRESH = re.compile(r"""<meta[^>]+http-equiv=["']?refresh["']?[^>]*content=["']?\s*\d+\s*;\s*url=([^"'>]+)""",
+                      re.IGNORECASE)
+
+
+class CheckError(RuntimeError):
+    """The check could not run (as opposed to: it ran and found failures)."""
+
+
+# ----------------------------------------------------------------------------------------- site logic
+
+def find_pages(root):
+    """Every ``.html`` page of a Sphinx build, as sorted paths relative to ``root`` (posix).
+
+    Files below a folder whose name starts with ``_`` or ``.`` (``_static``, ``_sources``,
+    ``_images``: theme templates and copies, not pages) are left out.
+    """
+    root = Path(root)
+    pages = []
+    for path in root.rglob("*.html"):
+        rel = path.relative_to(root)
+        if any(part.startswith(("_", ".")) for part in rel.parts[:-1]):
+            continue
+        pages.append(rel.as_posix())
+    return sorted(pages)
+
+
+def redirect_target(text):
+    """The URL of a ``<meta http-equiv="refresh" content="0; url=...">`` in ``text``, or None."""
+    match = _REFRESH.search(text)
+    return match.group(1).strip() if match else None
+
+
+def classify_url(url, base):
+    """Where an absolute URL points, seen from a site served at ``base`` (``http://127.0.0.1:PORT/``).
+
+    Returns
+    -------
+    tuple
+        ``("internal", path, fragment)`` with ``path`` relative to the site root (percent-decoded,
+        no query), ``("external", url, "")`` for another host, or ``("other", url, "")`` for a
+        scheme that is no request (``mailto:``, ``javascript:``, ``data:`` ...).
+    """
+    parts = urlsplit(url)
+    if parts.scheme in LOCAL_SCHEMES:
+        return "other", url, ""
+    base_parts = urlsplit(base)
+    if parts.scheme in ("http", "https") and parts.netloc == base_parts.netloc:
+        path = unquote(parts.path)
+        prefix = base_parts.path or "/"
+        rel = path[len(prefix):] if path.startswith(prefix) else path.lstrip("/")
+        return "internal", rel, unquote(parts.fragment)
+    return "external", url, ""
+
+
+def resolve_file(root, rel):
+    """The file under ``root`` that the site path ``rel`` serves (``index.html`` for a folder), or None."""
+    root = Path(root).resolve()
+    target = (root / rel).resolve()
+    if target != root and root not in target.parents:
+        return None                      # outside the site ("../../etc/passwd")
+    if target.is_dir():
+        target = target / "index.html"
+    return target if target.is_file() else None
+
+
+class _IdCollector(html.parser.HTMLParser):
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.ids = set()
+
+    def handle_starttag(self, tag, attrs):
+        for key, value in attrs:
+            if value and (key == "id" or (key == "name" and tag == "a")):
+                self.ids.add(value)
+
+
+def static_ids(path):
+    """The ``id`` attributes (and ``<a name>``) of an HTML file, parsed without a browser."""
+    parser = _IdCollector()
+    parser.feed(Path(path).read_text(encoding="utf-8", errors="replace"))
+    return parser.ids
+
+
+def check_links(root, links, dom_ids):
+    """Check that internal links resolve.
+
+    Parameters
+    ----------
+    root : path
+        The site folder.
+    links : dict
+        ``{(target_path, fragment): [source pages]}`` of internal links.
+    dom_ids : dict
+        ``{page_path: set of ids}`` seen in the browser (after scripts ran); pages not in it are
+        parsed from their file.
+
+    Returns
+    -------
+    list of str
+        One failure per broken target, naming up to three of the pages that link to it.
+    """
+    failures = []
+    ids_cache = dict(dom_ids)
+    for (rel, fragment), sources in sorted(links.items()):
+        where = _sources_text(sources)
+        target = resolve_file(root, rel)
+        if target is None:
+            failures.append(f"broken link: {rel or '/'}{'#' + fragment if fragment else ''} does not exist ({where})")
+            continue
+        if not fragment or target.suffix != ".html" or fragment == "top":
+            continue                      # "#top" is the top of any HTML page (HTML spec)
+        page = target.relative_to(Path(root).resolve()).as_posix()
+        if page not in ids_cache:
+            ids_cache[page] = static_ids(target)
+        if fragment not in ids_cache[page]:
+            failures.append(f"missing fragment: {page}#{fragment} has no element with that id ({where})")
+    return failures
+
+
+def _sources_text(sources):
+    sources = sorted(set(sources))
+    more = f" and {len(sources) - 3} more" if len(sources) > 3 else ""
+    return "linked from " + ", ".join(sources[:3]) + more
+
+
+def screenshot_name(page):
+    """``notebooks/ch03_delay.html`` -> ``notebooks_ch03_delay.png``."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", page.removesuffix(".html")) + ".png"
+
+
+# ------------------------------------------------------------------------------------------- server
+
+class _QuietHandler(SimpleHTTPRequestHandler):
+    def log_message(self, format, *args):      # noqa: A002 (the base class's signature)
+        pass
+
+
+class _QuietServer(ThreadingHTTPServer):
+    daemon_threads = True
+
+    def handle_error(self, request, client_address):
+        # A client that goes away mid-response (an aborted or superseded request) is not an error
+        # of the site; anything the browser did not get shows up as a failed request there.
+        pass
+
+
+@contextmanager
+def serve(root):
+    """Serve ``root`` on 127.0.0.1 (a free port) in a background thread; yields the base URL."""
+    handler = functools.partial(_QuietHandler, directory=str(root))
+    server = _QuietServer((HOST, 0), handler)
+    thread = threading.Thread(target=server.serve_forever, name="browser-check-http", daemon=True)
+    thread.start()
+    try:
+        yield f"http://{HOST}:{server.server_address[1]}/"
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(timeout=5)
+
+
+# ------------------------------------------------------------------------------------------ browser
+
+# Waits for every <img> (lazy ones made eager) and returns what the checks need from the DOM.
+_DOM_JS = """
+async (timeoutMs) => {
+  const imgs = Array.from(document.images);
+  for (const img of imgs) if (img.loading === 'lazy') img.loading = 'eager';
+  const settled = Promise.all(imgs.map(img => img.complete ? null : new Promise(done => {
+    img.addEventListener('load', done, {once: true});
+    img.addEventListener('error', done, {once: true});
+  })));
+  await Promise.race([settled, new Promise(done => setTimeout(done, timeoutMs))]);
+  return {
+    title: document.title,
+    images: imgs.map(img => ({src: img.getAttribute('src') || '', url: img.currentSrc || img.src,
+                              ok: img.complete && img.naturalWidth > 0})),
+    links: Array.from(document.querySelectorAll('a[href]')).map(a => ({href: a.getAttribute('href'), url: a.href})),
+    ids: Array.from(document.querySelectorAll('[id]')).map(e => e.id)
+           .concat(Array.from(document.querySelectorAll('a[name]')).map(a => a.name)),
+    // sphinxcontrib-bibtex writes "[]" for a citation whose entry is in no bibliography of the build
+    emptyCitations: Array.from(document.querySelectorAll('.bibtex-citation'))
+      .filter(e => !e.textContent.replace(/[\\[\\]\\s]/g, '')).map(e => e.id),
+  };
+}
+"""
+
+# Waits for MathJax 3's first typesetting and reports what it did with every element of class "math".
+_MATH_JS = r"""
+async (timeoutMs) => {
+  const maths = Array.from(document.querySelectorAll('.math'));
+  const out = {math: maths.length, containers: 0, untypeset: [], errors: [], undefined: []};
+  if (!maths.length) return out;
+  const sleep = ms => new Promise(done => setTimeout(done, ms));
+  const t0 = Date.now();
+  const loader = Array.from(document.scripts).some(s => /mathjax/i.test(s.src));
+  if (!loader && !(window.MathJax && MathJax.startup)) {
+    out.failure = 'page has math but loads no MathJax'; return out;
+  }
+  while (!(window.MathJax && MathJax.startup && MathJax.startup.promise)) {
+    if (Date.now() - t0 > timeoutMs) { out.failure = 'MathJax did not load'; return out; }
+    await sleep(50);
+  }
+  const timedOut = await Promise.race([MathJax.startup.promise.then(() => false),
+                                       sleep(Math.max(0, timeoutMs - (Date.now() - t0))).then(() => true)]);
+  if (timedOut) { out.failure = `MathJax did not finish typesetting within ${timeoutMs / 1000} s`; }
+  out.containers = document.querySelectorAll('mjx-container').length;
+  out.untypeset = maths.filter(e => !e.querySelector('mjx-container')).map(e => e.textContent.trim().slice(0, 80));
+  out.errors = Array.from(document.querySelectorAll('mjx-merror'))
+    .map(e => (e.getAttribute('data-mjx-error') || e.textContent).slice(0, 120));
+  try {
+    for (const item of MathJax.startup.document.math) {
+      const mml = MathJax.startup.toMML(item.root);
+      const m = mml.match(/<mtext[^>]*mathcolor="red"[^>]*>(\\[A-Za-z@]+)/);
+      if (m) out.undefined.push(`${m[1]} in ${String(item.math).trim().slice(0, 80)}`);
+    }
+  } catch (e) { /* internals differ: the container and merror checks still stand */ }
+  return out;
+}
+"""
+
+
+def find_chromium(explicit=None):
+    """The Chromium executable: ``explicit`` or ``chromium`` on PATH (Debian's package)."""
+    path = explicit or shutil.which("chromium") or shutil.which("chromium-browser")
+    if not path or not os.access(path, os.X_OK):
+        raise CheckError("chromium not found" + (f" at {explicit}" if explicit else " on PATH")
+                         + ": install Debian's package (apt-get install chromium) or pass --chromium PATH")
+    return path
+
+
+def check_site(root, artefacts=None, screenshots=DEFAULT_SCREENSHOTS, chromium=None, search=DEFAULT_SEARCH,
+               timeout=30.0, no_sandbox=None, log=print):
+    """Serve ``root``, open every page in headless Chromium and check it (see the module docstring).
+
+    Parameters
+    ----------
+    root : path
+        A built HTML site (e.g. ``_build/html``).
+    artefacts : path or None
+        Folder for the screenshots and ``browser_check.json``; None writes nothing.
+    screenshots : sequence of str
+        Pages (relative to ``root``) to save full-page screenshots of; a missing one is a failure.
+    chromium : str or None
+        Chromium executable; default ``chromium`` on PATH.
+    search : str or None
+        A word that the site's ``search.html`` must find; None (or no search page) skips that check.
+    timeout : float
+        Seconds allowed per page for loading, images and MathJax each.
+    no_sandbox : bool or None
+        Pass ``--no-sandbox`` to Chromium; default: when running as root (Chromium refuses otherwise).
+    log : callable
+        Progress lines (one per page).
+
+    Returns
+    -------
+    dict
+        The summary (also written as JSON): ``pages`` (per-page counts and failures), ``totals``,
+        ``external_links``, ``blocked_requests``, ``screenshots``, ``failures`` (all of them, as
+        ``"page: what"`` strings) and ``seconds``.
+
+    Raises
+    ------
+    CheckError
+        If ``root`` is not a folder with pages, or Chromium cannot be found or started.
+    """
+    from playwright.sync_api import Error as PlaywrightError
+    from playwright.sync_api import sync_playwright
+
+    t_start = time.perf_counter()
+    root = Path(root)
+    if not root.is_dir():
+        raise CheckError(f"{root} is not a folder: build the book first (make book) or pass its html folder")
+    pages = find_pages(root)
+    if not pages:
+        raise CheckError(f"no .html pages in {root}")
+    executable = find_chromium(chromium)
+    if no_sandbox is None:
+        no_sandbox = hasattr(os, "geteuid") and os.geteuid() == 0
+    args = ["--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1"]   # belt and braces: no DNS
+    if no_sandbox:
+        args.append("--no-sandbox")
+    artefacts = Path(artefacts) if artefacts else None
+    if artefacts:
+        artefacts.mkdir(parents=True, exist_ok=True)
+
+    failures = defaultdict(list)             # page -> [what]
+    records = {}
+    links = defaultdict(list)                # (target, fragment) -> [source pages]
+    external_links = defaultdict(set)        # url -> {pages}
+    blocked = defaultdict(set)               # url -> {pages}
+    dom_ids = {}
+    shots = {}
+    current = {"page": "(browser start)"}
+
+    def fail(what, page=None):
+        page = page or current["page"]
+        if what not in failures[page]:
+            failures[page].append(what)
+
+    with serve(root) as base, sync_playwright() as p:
+        try:
+            browser = p.chromium.launch(executable_path=executable, headless=True, args=args)
+        except PlaywrightError as exc:
+            raise CheckError(f"could not start {executable}: {str(exc).splitlines()[0]}") from exc
+        context = browser.new_context(viewport={"width": 1280, "height": 900}, service_workers="block")
+
+        def route(route_):
+            url = route_.request.url
+            scheme, host = urlsplit(url).scheme, urlsplit(url).hostname
+            if scheme in LOCAL_SCHEMES or (scheme in ("http", "https", "ws", "wss") and host == HOST):
+                route_.continue_()
+            else:
+                blocked[url].add(current["page"])
+                fail(f"request to another host blocked: {url}")
+                route_.abort("blockedbyclient")
+
+        context.route("**/*", route)
+        page = context.new_page()
+        page.on("console", lambda msg: msg.type == "error" and fail(
+            f"console error: {msg.text}" + _location(msg.location)))
+        page.on("pageerror", lambda exc: fail(f"uncaught exception: {exc}"))
+        inflight = set()                     # requests of the current page not yet answered
+        page.on("request", inflight.add)
+        page.on("requestfinished", inflight.discard)
+        page.on("requestfailed", inflight.discard)
+        page.on("requestfailed", lambda req: req.url in blocked or fail(
+            f"request failed: {req.url} ({req.failure})"))
+        page.on("response", lambda resp: resp.status >= 400 and fail(f"HTTP {resp.status}: {resp.url}"))
+        page.on("websocket", lambda ws: urlsplit(ws.url).hostname == HOST or fail(
+            f"websocket to another host: {ws.url}"))
+
+        for name in pages:
+            t0 = time.perf_counter()
+            current["page"] = name
+            url = urljoin(base, name)
+            text = (root / name).read_text(encoding="utf-8", errors="replace")
+            record = records[name] = {"page": name}
+            try:
+                response = page.goto(url, wait_until="load", timeout=timeout * 1000)
+                if response is None or response.status != 200:
+                    fail(f"page did not load (status {response.status if response else 'none'})")
+                target = redirect_target(text)
+                if target:                   # e.g. index.html -> book/intro.html; the target is a page too
+                    record["redirect"] = target
+                    kind, rel, fragment = classify_url(urljoin(url, target), base)
+                    if kind == "internal":
+                        links[(rel, fragment)].append(name)
+                    page.wait_for_url(lambda u, u0=url: u != u0, timeout=timeout * 1000)
+                    page.wait_for_load_state("load", timeout=timeout * 1000)
+                    _settle(page, inflight, timeout)  # leave nothing pending for the next page to abort
+                    record["seconds"] = round(time.perf_counter() - t0, 2)
+                    log(f"  {name}: redirects to {target}")
+                    continue
+                maths = page.evaluate(_MATH_JS, timeout * 1000)
+                dom = page.evaluate(_DOM_JS, timeout * 1000)     # after MathJax: it adds ids and links
+                if not _settle(page, inflight, timeout):   # e.g. the fonts MathJax asks for while typesetting
+                    fail(f"requests still pending {timeout:g} s after load: {sorted(r.url for r in inflight)[:3]}")
+            except PlaywrightError as exc:
+                fail(f"browser error: {str(exc).splitlines()[0]}")
+                continue
+            record["title"] = dom["title"]
+            _check_math(maths, fail)
+            record.update(math=maths["math"], mjx_containers=maths["containers"])
+            bad = [img["src"] for img in dom["images"] if not img["ok"]]
+            for src in bad:
+                fail(f"image did not load: {src}")
+            record.update(images=len(dom["images"]), images_ok=len(dom["images"]) - len(bad))
+            if dom["emptyCitations"]:
+                fail(f"{len(dom['emptyCitations'])} citations render empty ('[]'): their entries are in no "
+                     "{bibliography} of the build")
+            n_internal = 0
+            for link in dom["links"]:
+                kind, rel, fragment = classify_url(link["url"], base)
+                if kind == "internal":
+                    n_internal += 1
+                    links[(rel, fragment)].append(name)
+                elif kind == "external":
+                    external_links[link["url"]].add(name)
+            record.update(links=len(dom["links"]), internal_links=n_internal)
+            dom_ids[name] = set(dom["ids"])
+            if name in screenshots and artefacts:
+                shots[name] = str(artefacts / screenshot_name(name))
+                page.screenshot(path=shots[name], full_page=True)
+            record["seconds"] = round(time.perf_counter() - t0, 2)
+            log(f"  {name}: {record['math']} maths, {record['images']} images, {record['links']} links, "
+                f"{record['seconds']:.1f} s" + (f", {len(failures[name])} failures" if failures.get(name) else ""))
+
+        if search and "search.html" in pages:
+            current["page"] = f"search.html?q={search}"
+            try:
+                page.goto(urljoin(base, f"search.html?q={search}"), wait_until="load", timeout=timeout * 1000)
+                page.wait_for_selector("#search-results li", timeout=timeout * 1000)
+                records["search.html"]["search_results"] = page.locator("#search-results li").count()
+            except PlaywrightError:
+                fail(f"search for {search!r} found nothing within {timeout:g} s")
+        context.close()
+        browser.close()
+
+    for name in screenshots:
+        if name not in pages:
+            fail(f"screenshot page {name} is not in the build", page=name)
+        elif artefacts and name not in shots:
+            fail(f"no screenshot taken of {name} (it did not load)", page=name)
+    for what in check_links(root, links, dom_ids):
+        fail(what, page="(links)")
+
+    for name, record in records.items():
+        record["failures"] = failures.get(name, [])
+    all_failures = [f"{page}: {what}" for page, whats in failures.items() for what in whats]
+    summary = {
+        "root": str(root),
+        "pages": list(records.values()),
+        "totals": {
+            "pages": len(records),
+            "math": sum(r.get("math", 0) for r in records.values()),
+            "mjx_containers": sum(r.get("mjx_containers", 0) for r in records.values()),
+            "images": sum(r.get("images", 0) for r in records.values()),
+            "links": sum(r.get("links", 0) for r in records.values()),
+            "internal_link_targets": len(links),
+            "external_links": len(external_links),
+            "failures": len(all_failures),
+        },
+        "external_links": {url: sorted(srcs) for url, srcs in sorted(external_links.items())},
+        "blocked_requests": {url: sorted(srcs) for url, srcs in sorted(blocked.items())},
+        "screenshots": shots,
+        "failures": all_failures,
+        "seconds": round(time.perf_counter() - t_start, 1),
+    }
+    if artefacts:
+        (artefacts / SUMMARY_NAME).write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    return summary
+
+
+def _settle(page, inflight, timeout, quiet=0.15):
+    """Wait until no request of the page has been pending for ``quiet`` seconds; False after ``timeout``.
+
+    Playwright's "networkidle" waits for 500 ms without requests on every page; a shorter quiet
+    period that starts only when the last response arrived is as safe for a static site and faster.
+    """
+    t_end = time.monotonic() + timeout
+    quiet_since = None
+    while time.monotonic() < t_end:
+        if inflight:
+            quiet_since = None
+        elif quiet_since is None:
+            quiet_since = time.monotonic()
+        elif time.monotonic() - quiet_since >= quiet:
+            return True
+        page.wait_for_timeout(25)
+    return False
+
+
+def _location(loc):
+    if not loc or not loc.get("url"):
+        return ""
+    return f" ({loc['url']}:{loc.get('lineNumber', 0)})"
+
+
+def _check_math(maths, fail):
+    if maths.get("failure"):
+        fail(maths["failure"])
+    if maths["untypeset"]:
+        fail(f"{len(maths['untypeset'])} of {maths['math']} math elements not typeset by MathJax, first: "
+             f"{maths['untypeset'][0]!r}")
+    for err in maths["errors"]:
+        fail(f"MathJax error: {err}")
+    for macro in maths["undefined"]:
+        fail(f"undefined TeX macro {macro}")
+
+
+# --------------------------------------------------------------------------------------------- main
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("html", nargs="?", default="_build/html", help="built site folder (default: %(default)s)")
+    parser.add_argument("--artefacts", default="_build/artefacts",
+                        help="folder for screenshots and browser_check.json (default: %(default)s)")
+    parser.add_argument("--screenshot", action="append", metavar="PAGE",
+                        help=f"page to screenshot, repeatable (default: {' '.join(DEFAULT_SCREENSHOTS)})")
+    parser.add_argument("--search", default=DEFAULT_SEARCH,
+                        help="word search.html must find; '' to skip (default: %(default)s)")
+    parser.add_argument("--chromium", help="Chromium executable (default: chromium on PATH)")
+    parser.add_argument("--timeout", type=float, default=30.0, help="seconds per page and step (default: 30)")
+    parser.add_argument("--no-sandbox", action="store_true", default=None,
+                        help="pass --no-sandbox to Chromium (automatic when running as root)")
+    opts = parser.parse_args(argv)
+    print(f"browser check of {opts.html}")
+    try:
+        summary = check_site(opts.html, artefacts=opts.artefacts,
+                             screenshots=tuple(opts.screenshot) if opts.screenshot else DEFAULT_SCREENSHOTS,
+                             chromium=opts.chromium, search=opts.search or None, timeout=opts.timeout,
+                             no_sandbox=opts.no_sandbox)
+    except CheckError as exc:
+        print(f"browser_check: {exc}", file=sys.stderr)
+        return 2
+    t = summary["totals"]
+    print(f"{t['pages']} pages, {t['math']} maths ({t['mjx_containers']} typeset), {t['images']} images, "
+          f"{t['links']} links ({t['internal_link_targets']} internal targets, {t['external_links']} external "
+          f"not followed) in {summary['seconds']:.0f} s; summary in {Path(opts.artefacts) / SUMMARY_NAME}")
+    if summary["failures"]:
+        print(f"browser check FAILED ({len(summary['failures'])}):", file=sys.stderr)
+        for line in summary["failures"]:
+            print(f"  {line}", file=sys.stderr)
+        return 1
+    print("browser check passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
