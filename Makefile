@@ -88,6 +88,14 @@ book-check: venv
 	$(NB_ENV) $(BIN)/jupyter-book build . --path-output _build/check --config _build/check/_config.yml \
 	    --toc $(BOOK_TOC) -W --keep-going --all
 
+# Open every page of the built book (_build/html, from `make book`) in headless Chromium (Debian's
+# chromium on PATH, driven by Playwright; no browser download): no console errors, no request
+# leaving 127.0.0.1, MathJax typeset, figures loaded, internal links and #fragments resolve.
+# Screenshots and browser_check.json go to _build/artefacts.
+.PHONY: browser
+browser: venv
+	$(BIN)/python tools/browser_check.py _build/html --artefacts _build/artefacts
+
 lint: venv
 	$(BIN)/ruff check .
 
