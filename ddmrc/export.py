@@ -228,10 +228,9 @@ def _describe(co, prog, Ts_text):
     lines = [f"K(q^-1) = {frac}{ints}"]
     if prog.form == "velocity":
         d = prog.reduced_den
-        inner = "du" if co.n_int == 1 else f"d{co.n_int}u"
-        lines.append("velocity form (integrators kept exact): "
-                     + (f"{inner} = ({_poly_text(co.num)}) e" if d.size == 1 else
-                        f"{inner} = ({_poly_text(co.num)}) / ({_poly_text(d)}) e"))
+        lines.append("velocity form, the integrator kept exact: u(t) = u(t-1) + du(t)"
+                     + ("" if co.n_int == 1 else f" (and {co.n_int - 1} more integration(s))")
+                     + ("" if d.size == 1 else f", du = ({_poly_text(co.num)}) / ({_poly_text(d)}) e"))
     lines.append(f"u = K e with e = reference - measurement; {Ts_text}")
     if co.delay:
         lines.append(f"b_0 = 0 (delay {co.delay}): u(t) does not depend on e(t), so it can be computed before "
@@ -294,7 +293,7 @@ def difference_equation(controller, language="text", *, name="controller", incre
     >>> K = ddmrc.structures.integral(1, Ts=0.05).controller([0.5, -0.3])
     >>> print(difference_equation(K), end="")
     K(q^-1) = (0.5 - 0.3 q^-1) / (1 - q^-1); 1 integrator(s)
-    velocity form (integrators kept exact): du = (0.5 - 0.3 q^-1) e
+    velocity form, the integrator kept exact: u(t) = u(t-1) + du(t)
     u = K e with e = reference - measurement; Ts = 0.05 s
     du(t) = 0.5 e(t) - 0.3 e(t-1)
     u(t) = u(t-1) + du(t)
