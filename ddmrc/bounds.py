@@ -123,8 +123,28 @@ def _decay(A, gamma):
 def grid_error(A, gamma, Np):
     """Error between the DFT lines, Theorem 3.6 / (A.2): ``A gamma/(1 - gamma)^2 * pi/Np``.
 
-    ``A gamma/(1 - gamma)^2 = sum_k k A gamma^k`` bounds ``||d Delta(e^{jw})/dw||_inf`` and ``pi/Np`` is
-    half the distance between two lines.
+    Parameters
+    ----------
+    A, gamma : float
+        ``|d(k)| <= A gamma^k`` for the impulse response ``d`` of ``Delta`` (``A >= 0``, ``0 <= gamma < 1``).
+    Np : int
+        Period length (the lines are ``2 pi/Np`` apart).
+
+    Returns
+    -------
+    float
+        The bound ``c1`` of Theorem 3.6.
+
+    Raises
+    ------
+    InputError
+        If ``gamma`` is not in ``[0, 1)``, ``A`` is negative or ``Np`` is not a positive integer.
+
+    Notes
+    -----
+    T Appendix A.2, "Error due to finite frequency grid": ``A gamma/(1 - gamma)^2 = sum_k k A gamma^k``
+    bounds ``||d Delta(e^{jw})/dw||_inf`` and ``pi/Np`` is half the distance between two lines, so
+    ``|max_k |Delta(e^{j w_k})| - delta| <= A gamma/(1 - gamma)^2 pi/Np``.
 
     Examples
     --------
@@ -138,6 +158,29 @@ def grid_error(A, gamma, Np):
 
 def truncation_error(A, gamma, Np):
     """Aliasing error of the FIR model of length ``Np``, Theorem 3.7 / (A.6): ``2 A gamma^Np/(1 - gamma)``.
+
+    Parameters
+    ----------
+    A, gamma : float
+        ``|d(k)| <= A gamma^k`` for the impulse response ``d`` of ``Delta``.
+    Np : int
+        Length of the FIR model (the period).
+
+    Returns
+    -------
+    float
+        The bound ``c1`` of Theorem 3.7.
+
+    Raises
+    ------
+    InputError
+        If ``gamma`` is not in ``[0, 1)``, ``A`` is negative or ``Np`` is not a positive integer.
+
+    Notes
+    -----
+    T (A.5)-(A.6): the FIR model of length ``Np`` estimates the periodic impulse response
+    ``d_per(t) = d(t) + sum_{i >= 1} d(t + i Np)``, whose error against ``Delta`` at any frequency is at
+    most ``2 sum_{t >= Np} |d(t)| <= 2 A gamma^Np/(1 - gamma)``.
 
     Examples
     --------
@@ -168,6 +211,22 @@ def noise_factor(p, sigma, Hv_inf, n_p, Phi_r_min):
     Phi_r_min : float
         Smallest excitation spectrum ``Phi_r(w_k) = |R_k|^2/Np`` over the lines used.
 
+    Returns
+    -------
+    float
+        ``c2``.
+
+    Raises
+    ------
+    InputError
+        If an argument is out of range (``p`` outside (0, 1), a non-positive ``n_p`` or ``Phi_r_min``).
+
+    Notes
+    -----
+    T Appendix A.2: the variance of the ETFE at a line is (A.1), bounded by (A.2); the error modulus
+    is Rayleigh distributed, so it is below ``x`` of (A.3) with probability ``p``.  That bound holds per
+    line; see the module notes for all lines at once.
+
     Examples
     --------
     >>> round(noise_factor(0.95, 0.5, 1.0, 4, 1.0), 4)
@@ -186,8 +245,28 @@ def theorem36_delta_N(A, gamma, p, sigma, Hv_inf, n_p, Np, Phi_r_min, KM_inf):
     """``delta_N`` of Theorem 3.6 (spectral estimate at the DFT lines).
 
     ``delta_N = 1 - A gamma/(1-gamma)^2 pi/Np - KM_inf sqrt(-ln(1-p) Hv_inf^2 sigma^2/(n_p Phi_r_min))``
-    with ``KM_inf = ||(1 - M)K(rho)||_inf``.  May be negative: then no controller can be certified
-    with these data.
+    with ``KM_inf = ||(1 - M)K(rho)||_inf``.
+
+    Parameters
+    ----------
+    A, gamma : float
+        Decay of the impulse response of ``Delta`` (:func:`grid_error`).
+    p, sigma, Hv_inf, n_p, Phi_r_min : float
+        As in :func:`noise_factor`.
+    Np : int
+        Period length.
+    KM_inf : float
+        ``||(1 - M)K(rho)||_inf`` of the controller to certify.
+
+    Returns
+    -------
+    float
+        The bound; may be negative, and then no controller can be certified with these data.
+
+    Notes
+    -----
+    Theorem 3.6: ``K(rho)`` stabilises ``G`` with probability ``p`` if ``|Delta-hat(w_k)| < delta_N`` at
+    every line ``k = 0..Np-1`` (proof in T Appendix A.2).
 
     Examples
     --------
@@ -202,6 +281,28 @@ def theorem37_delta_N(A, gamma, p, sigma, Hv_inf, n_p, Np, Phi_r_min, KM_inf):
     """``delta_N`` of Theorem 3.7 (FIR model of length ``Np``, constrained at all frequencies).
 
     ``delta_N = 1 - 2 A gamma^Np/(1 - gamma) - KM_inf sqrt(-ln(1-p) Hv_inf^2 sigma^2/(n_p Phi_r_min))``.
+
+    Parameters
+    ----------
+    A, gamma : float
+        Decay of the impulse response of ``Delta`` (:func:`truncation_error`).
+    p, sigma, Hv_inf, n_p, Phi_r_min : float
+        As in :func:`noise_factor`.
+    Np : int
+        Period length (the length of the FIR model).
+    KM_inf : float
+        ``||(1 - M)K(rho)||_inf`` of the controller to certify.
+
+    Returns
+    -------
+    float
+        The bound; may be negative.
+
+    Notes
+    -----
+    Theorem 3.7: ``K(rho)`` stabilises ``G`` with probability ``p`` if ``||Delta-hat||_inf < delta_N``
+    for the FIR model (3.32) (proof in T Appendix A.3).  Tighter than Theorem 3.6, at the price of a
+    constraint at all frequencies.
 
     Examples
     --------
@@ -219,13 +320,18 @@ class FiniteDataBound:
     Attributes
     ----------
     theorem : str
-        ``"3.6"`` or ``"3.7"``.
+        ``"3.6"`` or ``"3.7"`` (``"(3.32)"`` for the fixed bound of :func:`design_fir_hinf`).
     c1 : float
         Grid error (3.6, (A.2)) or truncation error (3.7, (A.6)).
     c2 : float
         Noise factor (A.3), :func:`noise_factor`.
     params : dict
         The arguments the bound was computed from.
+
+    Notes
+    -----
+    Both bounds of T §3.5 are affine in ``||(1 - M)K(rho)||_inf``, which T notes "can be implemented
+    using an LMI and (3.16) remains convex"; the designs use ``c1`` and ``c2`` that way.
     """
 
     theorem: str
@@ -234,7 +340,18 @@ class FiniteDataBound:
     params: dict = field(default_factory=dict)
 
     def delta_N(self, KM_inf):
-        """The bound for ``||(1 - M)K(rho)||_inf = KM_inf``."""
+        """The bound for ``||(1 - M)K(rho)||_inf = KM_inf``.
+
+        Parameters
+        ----------
+        KM_inf : float
+            ``||(1 - M)K(rho)||_inf`` (non-negative).
+
+        Returns
+        -------
+        float
+            ``1 - c1 - c2 KM_inf``.
+        """
         KM_inf = _real(KM_inf, "KM_inf", low=0.0, hint="KM_inf is the norm ||(1 - M)K(rho)||_inf.")
         return 1.0 - self.c1 - self.c2 * KM_inf
 
@@ -245,13 +362,51 @@ class FiniteDataBound:
 
 
 def theorem36_bound(A, gamma, p, sigma, Hv_inf, n_p, Np, Phi_r_min):
-    """:class:`FiniteDataBound` of Theorem 3.6: ``c1`` = :func:`grid_error`, ``c2`` = :func:`noise_factor`."""
+    """:class:`FiniteDataBound` of Theorem 3.6: ``c1`` = :func:`grid_error`, ``c2`` = :func:`noise_factor`.
+
+    Parameters
+    ----------
+    A, gamma : float
+        Decay of the impulse response of ``Delta``.
+    p, sigma, Hv_inf, n_p, Phi_r_min : float
+        As in :func:`noise_factor`.
+    Np : int
+        Period length.
+
+    Returns
+    -------
+    FiniteDataBound
+        The two constants of the bound.
+
+    Notes
+    -----
+    Theorem 3.6 of T §3.5, for the spectral estimate (3.15) at the DFT lines.
+    """
     kw = dict(A=A, gamma=gamma, p=p, sigma=sigma, Hv_inf=Hv_inf, n_p=n_p, Np=Np, Phi_r_min=Phi_r_min)
     return FiniteDataBound("3.6", grid_error(A, gamma, Np), noise_factor(p, sigma, Hv_inf, n_p, Phi_r_min), kw)
 
 
 def theorem37_bound(A, gamma, p, sigma, Hv_inf, n_p, Np, Phi_r_min):
-    """:class:`FiniteDataBound` of Theorem 3.7: ``c1`` = :func:`truncation_error`, ``c2`` = :func:`noise_factor`."""
+    """:class:`FiniteDataBound` of Theorem 3.7: ``c1`` = :func:`truncation_error`, ``c2`` = :func:`noise_factor`.
+
+    Parameters
+    ----------
+    A, gamma : float
+        Decay of the impulse response of ``Delta``.
+    p, sigma, Hv_inf, n_p, Phi_r_min : float
+        As in :func:`noise_factor`.
+    Np : int
+        Period length (the length of the FIR model).
+
+    Returns
+    -------
+    FiniteDataBound
+        The two constants of the bound.
+
+    Notes
+    -----
+    Theorem 3.7 of T §3.5, for the FIR model (3.31)-(3.32).
+    """
     kw = dict(A=A, gamma=gamma, p=p, sigma=sigma, Hv_inf=Hv_inf, n_p=n_p, Np=Np, Phi_r_min=Phi_r_min)
     return FiniteDataBound("3.7", truncation_error(A, gamma, Np), noise_factor(p, sigma, Hv_inf, n_p, Phi_r_min),
                            kw)
@@ -262,9 +417,30 @@ def line_radii(lines, Np):
 
     Every frequency in ``[0, pi]`` is assigned to its nearest constraint line ``w_k = 2 pi k/Np``
     (or to the mirror line ``-w_k`` / ``2 pi - w_k``); the radius of line ``k`` is the largest
-    distance of a frequency assigned to it.  With all lines ``k = 0..floor((Np-1)/2)`` every radius is
-    ``pi/Np`` (``Np`` odd), as in (A.2).  Without the DC line, the lowest line covers ``[0, w_k]`` and
-    its radius is ``w_k``: the grid term of Theorem 3.6 doubles there.
+    distance of a frequency assigned to it.
+
+    Parameters
+    ----------
+    lines : array_like of int
+        DFT line indices in ``0..Np/2``.
+    Np : int
+        Period length.
+
+    Returns
+    -------
+    ndarray
+        One radius per (sorted, unique) line.
+
+    Raises
+    ------
+    InputError
+        If a line is out of range.
+
+    Notes
+    -----
+    With all lines ``k = 0..floor((Np-1)/2)`` every radius is ``pi/Np`` (``Np`` odd), the half-distance
+    of (A.2) in T's proof of Theorem 3.6.  Without the DC line, the lowest line covers ``[0, w_k]``
+    and its radius is ``w_k``: the grid term of Theorem 3.6 doubles there.
 
     Examples
     --------
@@ -295,6 +471,29 @@ class AffineStateSpace:
     ``C(rho) = C0 + rho @ C1`` and ``D(rho) = D0 + rho @ D1``; ``A`` and ``B`` do not depend on ``rho``
     (controllable canonical form of a common denominator), so the bounded real lemma is an LMI in
     ``(P, rho, t)``.
+
+    Attributes
+    ----------
+    A : ndarray, shape (n, n)
+        State matrix.
+    B : ndarray, shape (n,)
+        Input vector.
+    C0 : ndarray, shape (n,)
+        Constant part of ``C(rho)``.
+    C1 : ndarray, shape (n_params, n)
+        Linear part of ``C(rho)``.
+    D0 : float
+        Constant part of ``D(rho)``.
+    D1 : ndarray, shape (n_params,)
+        Linear part of ``D(rho)``.
+    Ts : float
+        Sampling time.
+
+    Notes
+    -----
+    The realisation of ``(1 - M)K(rho)`` (:func:`km_realisation`) through which the bounds of
+    Theorems 3.6 and 3.7 depend on ``rho``; T §3.5 notes that the norm "can be implemented using an
+    LMI".
     """
 
     A: np.ndarray
@@ -311,20 +510,66 @@ class AffineStateSpace:
         return self.A.shape[0]
 
     def C(self, rho):
-        """``C(rho)``."""
+        """``C(rho)``.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``C0 + rho @ C1``.
+        """
         return self.C0 + np.asarray(rho, dtype=float) @ self.C1
 
     def D(self, rho):
-        """``D(rho)``."""
+        """``D(rho)``.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        float
+            ``D0 + rho @ D1``.
+        """
         return float(self.D0 + np.asarray(rho, dtype=float) @ self.D1)
 
     def freqresp(self, w, rho):
-        """Frequency response at ``w`` (rad/sample)."""
+        """Frequency response at ``w`` (rad/sample).
+
+        Parameters
+        ----------
+        w : array_like
+            Frequencies in rad/sample.
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        ndarray of complex
+            ``D(rho) + C(rho) (e^{jw} I - A)^-1 B``.
+        """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         return self.freqresp_basis(w) @ np.concatenate([[1.0], np.asarray(rho, dtype=float)])
 
     def freqresp_basis(self, w):
-        """Responses of the offset ``(C0, D0)`` and of each ``(C1[i], D1[i])``: shape ``(len(w), 1 + n)``."""
+        """Responses of the offset ``(C0, D0)`` and of each ``(C1[i], D1[i])``.
+
+        Parameters
+        ----------
+        w : array_like
+            Frequencies in rad/sample.
+
+        Returns
+        -------
+        ndarray of complex, shape (len(w), 1 + n_params)
+            Column 0 the offset, column ``i + 1`` parameter ``i``.
+        """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         n = self.n_states
         z = np.exp(1j * w)
@@ -338,7 +583,18 @@ class AffineStateSpace:
         return X @ Cs.T + Ds[None, :]
 
     def ss(self, rho):
-        """The system as a :class:`control.StateSpace`."""
+        """The system as a :class:`control.StateSpace`.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        control.StateSpace
+            ``(A, B, C(rho), D(rho))`` with sampling time ``Ts``.
+        """
         import control
         return control.ss(self.A, self.B.reshape(-1, 1), self.C(rho).reshape(1, -1), [[self.D(rho)]], self.Ts)
 
@@ -373,7 +629,7 @@ def _controllable_form(nums, den):
 
 
 def km_realisation(structure, M, Ts=None):
-    """State-space realisation of ``(1 - M) K(rho)``, affine in ``rho`` (T Theorem 3.6, remark).
+    """State-space realisation of ``(1 - M) K(rho)``, affine in ``rho``.
 
     ``(1 - M)K(rho) = sum_i rho_i n_i(q^-1) P(q^-1) / (d(q^-1) den_M(q^-1))`` where ``n_i/d`` are the basis
     functions of ``structure`` and ``P`` is the numerator of ``1 - M`` with the structure's integrators
@@ -383,6 +639,7 @@ def km_realisation(structure, M, Ts=None):
     Parameters
     ----------
     structure : Structure
+        The controller structure.
     M : control.TransferFunction
         The model ``Ms`` of the stability condition (``M`` for open-loop data, Lemma 3.1).
     Ts : float, optional
@@ -391,11 +648,19 @@ def km_realisation(structure, M, Ts=None):
     Returns
     -------
     AffineStateSpace
+        The realisation.
 
     Raises
     ------
     InputError
         If ``1 - M`` has fewer zeros at 1 than the structure has integrators (``(1 - M)K`` unbounded).
+    InputTypeError
+        If ``structure`` is not a Structure.
+
+    Notes
+    -----
+    The remark after Theorem 3.6: ``||(1 - M)K(rho)||_inf`` "can be implemented using an LMI"; with this
+    realisation the bounded real lemma (:func:`brl_constraints`) is that LMI.
 
     Examples
     --------
@@ -419,7 +684,29 @@ def km_realisation(structure, M, Ts=None):
 
 
 def km_hinfnorm(structure, M, rho, n=1 << 14):
-    """``||(1 - M)K(rho)||_inf`` on a dense grid refined around the peak (:func:`ddmrc.systems.hinfnorm`)."""
+    """``||(1 - M)K(rho)||_inf`` on a dense grid refined around the peak (:func:`ddmrc.systems.hinfnorm`).
+
+    Parameters
+    ----------
+    structure : Structure
+        The controller structure.
+    M : control.TransferFunction
+        The model ``Ms`` of the stability condition.
+    rho : array_like
+        Parameters.
+    n : int, optional
+        Grid size.
+
+    Returns
+    -------
+    float
+        The norm.
+
+    Notes
+    -----
+    The factor of the noise term of Theorems 3.6 and 3.7 (the noise reaches ``eps_s`` through
+    ``(1 - M)K(rho)``, (3.6)).
+    """
     onum, oden = one_minus(*check_model(M, None, "M"))
     fred = structure._reduce_filter(onum, "1 - M")
     num = polymul(np.asarray(rho, dtype=float) @ structure.nums, fred)
@@ -461,15 +748,24 @@ def brl_constraints(A, B, C, D, bound):
     B : ndarray, shape (n,)
         Input vector (constant).
     C : cvxpy expression or ndarray, shape (n,)
+        Output row.
     D : cvxpy expression or float
+        Feedthrough.
     bound : cvxpy expression or float
+        The bound ``g``.
 
     Returns
     -------
     constraints : list
         One PSD constraint of size ``n + 2``.
     P : cvxpy.Variable
-        The ``n x n`` Lyapunov matrix (``n (n + 1)/2`` unknowns).
+        The ``n x n`` Lyapunov matrix (``n (n + 1)/2`` unknowns); None for ``n = 0``.
+
+    Notes
+    -----
+    T §3.5 (after (3.32)) implements H-infinity constraints with "the bounded real lemma" of its
+    reference [8], chapter 2; here for ``t >= ||(1 - M)K(rho)||_inf`` in the bounds of Theorems 3.6 and
+    3.7.
     """
     import cvxpy as cp
     A = np.atleast_2d(np.asarray(A, dtype=float))
@@ -485,9 +781,23 @@ def brl_constraints(A, B, C, D, bound):
 
 
 def fir_lmi_memory_bytes(Np):
-    """Memory of the dense KKT block an interior-point solver (Clarabel) forms for the LMI of
-    :func:`fir_brl_constraints`: the LMI is ``(Np + 1) x (Np + 1)``, its cone has
-    ``d = (Np + 1)(Np + 2)/2`` entries and the block is ``d x d``: ``8 d^2`` bytes (8.7 GB at ``Np = 255``).
+    """Memory of the dense KKT block an interior-point solver forms for :func:`fir_brl_constraints`.
+
+    Parameters
+    ----------
+    Np : int
+        Length of the FIR model.
+
+    Returns
+    -------
+    float
+        ``8 d^2`` bytes with ``d = (Np + 1)(Np + 2)/2``, the number of entries of the cone of the
+        ``(Np + 1) x (Np + 1)`` LMI (8.7 GB at ``Np = 255``).
+
+    Notes
+    -----
+    T §3.5 warns that the FIR approach of Theorem 3.7 "leads to a large LMI, for which the
+    computational load is considerable"; this is how large for Clarabel.
 
     Examples
     --------
@@ -504,19 +814,27 @@ def fir_brl_constraints(theta, bound):
 
     Shift-register realisation of length ``Np``: ``Np - 1`` states, ``A`` the down-shift, ``B = e_1``,
     ``C = theta[1:]``, ``D = theta[0]``; ``A'PA`` and ``A'PB`` are sub-blocks of ``P``.  One LMI of size
-    ``Np + 1`` with ``Np (Np - 1)/2`` unknowns besides ``theta``'s: "a large LMI, for which the
-    computational load is considerable" (T): an interior-point solver needs ``O(Np^6)`` operations.
+    ``Np + 1`` with ``Np (Np - 1)/2`` unknowns besides ``theta``'s.
 
     Parameters
     ----------
     theta : cvxpy expression, shape (Np,)
         FIR coefficients, affine in the decision variables.
     bound : cvxpy expression or float
+        The bound on ``||sum_t theta_t q^-t||_inf``.
 
     Returns
     -------
     constraints : list
+        One PSD constraint (a plain modulus constraint for ``Np = 1``).
     P : cvxpy.Variable or None
+        The Lyapunov matrix.
+
+    Notes
+    -----
+    T §3.5: "The constraint ``||Delta-hat||_inf < 1`` can be implemented using an LMI based on a
+    state-space representation of the FIR model"; "a large LMI, for which the computational load is
+    considerable": an interior-point solver needs ``O(Np^6)`` operations.
     """
     import cvxpy as cp
     Np = theta.shape[0]
@@ -549,7 +867,23 @@ def _check_data(experiment, name="experiment"):
 
 
 def input_spectrum(experiment):
-    """Excitation spectrum ``Phi_r(w_k) = |R_k|^2/Np`` at all ``Np`` lines of one (averaged) period (T (2.16))."""
+    """Excitation spectrum ``Phi_r(w_k) = |R_k|^2/Np`` at all ``Np`` lines of one (averaged) period.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop periodic data.
+
+    Returns
+    -------
+    ndarray, shape (Np,)
+        The spectrum (2.16).
+
+    Notes
+    -----
+    ``Phi_r,min``, its minimum, enters the noise term of Theorems 3.6 and 3.7 (T defines it over the
+    lines ``k = 0..Np-1``).
+    """
     _check_data(experiment)
     R = experiment.dft["R"]
     return np.abs(R) ** 2 / experiment.period
@@ -562,10 +896,25 @@ def noise_variance(experiment):
     on periodic data (the noise-free output is the same in every period).  For white noise it
     estimates ``sigma^2`` (``||H_v||_inf = 1``).
 
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop periodic data with at least 2 periods.
+
+    Returns
+    -------
+    float
+        ``sigma-hat^2``.
+
     Raises
     ------
     InputError
         With fewer than 2 periods.
+
+    Notes
+    -----
+    Not in T, which takes ``sigma`` as a priori information in Theorems 3.6 and 3.7; an estimate from
+    the data makes the resulting bound itself an estimate.
     """
     _check_data(experiment)
     if experiment.n_periods < 2:
@@ -585,13 +934,22 @@ class FIREstimate:
     Attributes
     ----------
     theta0 : ndarray, shape (Np,)
+        Constant part of ``theta-hat``.
     Theta : ndarray, shape (Np, n_params)
+        Linear part of ``theta-hat``.
     c : ndarray, shape (Np,)
         ``Delta-hat`` at all lines ``k = 0..Np-1`` is ``c - D @ rho``.
     D : ndarray, shape (Np, n_params)
+        Linear part of the line values.
     Np : int
+        Length of the model (the period).
     Phi_r : ndarray, shape (Np,)
         Excitation spectrum at the lines.
+
+    Notes
+    -----
+    T §3.5, "Implementation using finite impulse response model": the estimate is the time-domain
+    equivalent of ``Delta-hat(e^{j w_k}, rho)``, with expectation ``d_per``.
     """
 
     theta0: np.ndarray
@@ -602,29 +960,98 @@ class FIREstimate:
     Phi_r: np.ndarray
 
     def theta(self, rho, dc=None):
-        """FIR coefficients at ``rho``; ``dc`` (a real number) replaces the DC line value ``Delta-hat(1)``."""
+        """FIR coefficients at ``rho``.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+        dc : float, optional
+            A real number that replaces the DC line value ``Delta-hat(1)``.
+
+        Returns
+        -------
+        ndarray, shape (Np,)
+            ``theta-hat(rho)``.
+        """
         th = self.theta0 - self.Theta @ np.asarray(rho, dtype=float)
         if dc is not None:
             th = th + (float(dc) - float(np.real(self.line_values(rho)[0]))) / self.Np
         return th
 
     def line_values(self, rho):
-        """``Delta-hat(e^{j w_k}, rho)`` at all ``Np`` lines."""
+        """``Delta-hat(e^{j w_k}, rho)`` at all ``Np`` lines.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        ndarray of complex, shape (Np,)
+            ``c - D @ rho``.
+        """
         return self.c - self.D @ np.asarray(rho, dtype=float)
 
     def freqresp(self, w, rho, dc=None):
-        """``Delta-hat(e^{jw}, rho)`` of the FIR model (3.32) at ``w`` (rad/sample)."""
+        """``Delta-hat(e^{jw}, rho)`` of the FIR model (3.32) at ``w`` (rad/sample).
+
+        Parameters
+        ----------
+        w : array_like
+            Frequencies in rad/sample.
+        rho : array_like
+            Parameters.
+        dc : float, optional
+            Replacement DC line value, as in :meth:`theta`.
+
+        Returns
+        -------
+        ndarray of complex
+            ``Gamma(e^{jw})^T theta-hat``.
+        """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         return np.exp(-1j * np.outer(w, np.arange(self.Np))) @ self.theta(rho, dc)
 
     def hinfnorm(self, rho, dc=None):
-        """``||Delta-hat||_inf`` of the FIR model, over all frequencies (:func:`fir_hinfnorm`)."""
+        """``||Delta-hat||_inf`` of the FIR model, over all frequencies (:func:`fir_hinfnorm`).
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+        dc : float, optional
+            Replacement DC line value, as in :meth:`theta`.
+
+        Returns
+        -------
+        float
+            The norm.
+        """
         return fir_hinfnorm(self.theta(rho, dc))
 
 
 def fir_hinfnorm(theta, oversample=32):
-    """H-infinity norm of the FIR filter ``sum_t theta_t q^-t``: FFT on ``oversample * len(theta)`` points,
-    refined around the peak.  Returns the norm."""
+    """H-infinity norm of the FIR filter ``sum_t theta_t q^-t``.
+
+    Parameters
+    ----------
+    theta : array_like
+        FIR coefficients.
+    oversample : int, optional
+        The FFT grid has at least ``oversample * len(theta)`` points (and at least 4096).
+
+    Returns
+    -------
+    float
+        The norm, refined around the peak of the grid (a lower bound that is tight to the grid's
+        resolution).
+
+    Notes
+    -----
+    ``||Delta-hat||_inf`` of the FIR model (3.32), the quantity that Theorem 3.7 bounds.
+    """
     theta = np.asarray(theta, dtype=float)
     n = max(1 << int(np.ceil(np.log2(oversample * theta.size))), 1 << 12)
     return hinfnorm((theta, np.ones(1)), n)[0]
@@ -656,19 +1083,34 @@ def fir_estimate(experiment, structure, *, Ms):
 
     ``theta-hat = [Psi Psi^T]^-1 Psi eps_s`` with ``psi(t) = [r(t) .. r(t - Np + 1)]``; for periodic data
     it is the deconvolution of ``R_{r eps_s}`` by ``R_r``, i.e. the inverse DFT of
-    ``Delta-hat(e^{j w_k}, rho)`` at all lines ``k = 0..Np-1`` (T §3.5).  Computed from the DFT lines.
+    ``Delta-hat(e^{j w_k}, rho)`` at all lines ``k = 0..Np-1``.  Computed from the DFT lines.
 
     Parameters
     ----------
     experiment : Experiment
         Open-loop periodic data (every line excited).
     structure : Structure
+        The controller structure.
     Ms : control.TransferFunction
         ``M`` for stable minimum-phase plants (Lemma 3.1).
 
     Returns
     -------
     FIREstimate
+        The affine estimate.
+
+    Raises
+    ------
+    InputError
+        If ``Ms`` is missing, the data are not open-loop periodic data, or a DFT line is not excited
+        (A6: ``Psi Psi^T`` is singular).
+    InputTypeError
+        If ``experiment`` or ``structure`` has the wrong type.
+
+    Notes
+    -----
+    T §3.5: "the FIR estimate ``theta-hat`` is the deconvolution of ``R-hat_{r eps_s}(tau)`` and
+    ``R_r(tau)``.  This is the inverse Fourier transform of ``Delta-hat(e^{-j w_k}, rho)``".
 
     Examples
     --------
@@ -707,17 +1149,27 @@ def fir_noise_std(experiment, structure, rho, *, Ms, dc="data", pooled=True):
     experiment : Experiment
         At least 2 periods.
     structure, rho, Ms
-        As in :func:`fir_estimate`.
+        The structure, the parameters and ``Ms``, as in :func:`fir_estimate`.
     dc : {"data", "line1"}
         ``"data"``: the FIR model of all lines (3.31); ``"line1"``: its DC line replaced by
         ``Re Delta-hat(e^{j w_1})`` (as :func:`design_theorem37` does with ``dc="robust"``).
-
     pooled : bool
         Pool the variance over the coefficients (default) or return one estimate per coefficient.
 
     Returns
     -------
     ndarray, shape (Np,)
+        The standard deviations.
+
+    Raises
+    ------
+    InputError
+        With fewer than 2 periods or an unknown ``dc``.
+
+    Notes
+    -----
+    The circulant covariance is that of T Appendix A.3 ("``[Psi Psi^T]`` and ``S_theta`` are circulant
+    matrices").  The noise floor serves the a-posteriori check of ``A, gamma`` that T §3.5 asks for.
     """
     _check_data(experiment)
     if dc not in ("data", "line1"):
@@ -746,10 +1198,30 @@ def delta_impulse(Ms, G, K, n):
 
     For a simulated plant, to compare the a-posteriori estimate of ``A, gamma`` with the truth.
 
+    Parameters
+    ----------
+    Ms : control.TransferFunction
+        Model of the stability condition.
+    G : control.TransferFunction
+        The plant.
+    K : control.TransferFunction
+        The controller.
+    n : int
+        Number of samples.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``d(0..n-1)``.
+
     Raises
     ------
     InputError
         If ``Delta`` is unstable (then no ``A, gamma`` with ``gamma < 1`` exist).
+
+    Notes
+    -----
+    ``d(k)`` is the impulse response of T §3.5's assumption ``|d(k)| <= A gamma^k``.
     """
     from scipy.signal import lfilter
 
@@ -765,21 +1237,75 @@ def delta_impulse(Ms, G, K, n):
 
 
 def delta_response(Ms, G, K, w):
-    """Frequency response ``Delta(e^{jw}) = Ms - K(1 - Ms)G`` of the true ``Delta`` at ``w`` (rad/sample),
-    with the integrators of ``K`` cancelled exactly against the zeros of ``1 - Ms`` at 1."""
+    """Frequency response ``Delta(e^{jw}) = Ms - K(1 - Ms)G`` of the true ``Delta`` at ``w`` (rad/sample).
+
+    Parameters
+    ----------
+    Ms : control.TransferFunction
+        Model of the stability condition.
+    G : control.TransferFunction
+        The plant.
+    K : control.TransferFunction
+        The controller.
+    w : array_like
+        Frequencies in rad/sample.
+
+    Returns
+    -------
+    ndarray of complex
+        ``Delta(e^{jw})``, with the integrators of ``K`` cancelled exactly against the zeros of
+        ``1 - Ms`` at 1.
+
+    Notes
+    -----
+    ``Delta(rho)`` of Theorem 3.1, what ``Delta-hat`` of (3.15) or (3.32) estimates.
+    """
     from .evaluation import _delta_tf
     from .systems import freqresp
     return freqresp(_delta_tf(Ms, G, K), np.asarray(w, dtype=float))
 
 
 def derivative_bound(d):
-    """``sum_k k |d(k)|``: the bound on ``||d Delta/dw||_inf`` that (A.2) over-estimates by ``A gamma/(1-gamma)^2``."""
+    """``sum_k k |d(k)|``: a bound on ``||d Delta/dw||_inf`` from the impulse response itself.
+
+    Parameters
+    ----------
+    d : array_like
+        Impulse response ``d(0), d(1), ...``.
+
+    Returns
+    -------
+    float
+        The bound.
+
+    Notes
+    -----
+    T Appendix A.2 bounds the derivative by ``A gamma/(1-gamma)^2``, which over-estimates this sum
+    when ``|d(k)| <= A gamma^k``.
+    """
     d = np.asarray(d, dtype=float)
     return float(np.sum(np.arange(d.size) * np.abs(d)))
 
 
 def tail_bound(d, Np):
-    """``2 sum_{k >= Np} |d(k)|``: the aliasing bound (A.6) before ``|d(k)| <= A gamma^k`` is used."""
+    """``2 sum_{k >= Np} |d(k)|``: the aliasing bound (A.6) before ``|d(k)| <= A gamma^k`` is used.
+
+    Parameters
+    ----------
+    d : array_like
+        Impulse response ``d(0), d(1), ...`` (long enough to cover the tail).
+    Np : int
+        Period length.
+
+    Returns
+    -------
+    float
+        The bound.
+
+    Notes
+    -----
+    The middle term of T (A.6); :func:`truncation_error` is its right-hand side.
+    """
     Np = _integer(Np, "Np")
     return float(2 * np.sum(np.abs(np.asarray(d, dtype=float)[Np:])))
 
@@ -791,6 +1317,7 @@ class DecayFit:
     Attributes
     ----------
     A, gamma : float
+        The decay constants.
     objective : str
         ``"grid"`` (minimises :func:`grid_error`), ``"truncation"`` (minimises :func:`truncation_error`)
         or ``"fixed"`` (``gamma`` given).
@@ -800,6 +1327,10 @@ class DecayFit:
         The values the fit bounds: ``|d(k)|``, less ``z * noise_std`` when a noise floor was given.
     verifiable : int
         Number of lags where the envelope is above zero (significantly nonzero coefficients).
+
+    Notes
+    -----
+    The assumption of T §3.5 on the impulse response of ``Delta``, "verified a posteriori".
     """
 
     A: float
@@ -810,15 +1341,38 @@ class DecayFit:
     verifiable: int
 
     def bound(self, k):
-        """``A gamma^k``."""
+        """``A gamma^k``.
+
+        Parameters
+        ----------
+        k : array_like
+            Lags.
+
+        Returns
+        -------
+        ndarray
+            The envelope at ``k``.
+        """
         return self.A * self.gamma ** np.asarray(k, dtype=float)
 
     def check(self, d, noise_std=0.0, z=None):
         """True if ``|d(k)| <= A gamma^k + z noise_std`` at every lag of ``d`` (a-posteriori check).
 
-        ``z=None``: the two-sided normal quantile at a family-wise level of 5 % over the lags
-        (Bonferroni), so that an estimate that satisfies the bound fails the check in at most 5 % of
-        the noise realisations.
+        Parameters
+        ----------
+        d : array_like
+            Impulse response to check.
+        noise_std : float or array_like, optional
+            Standard deviation of each ``d(k)``.
+        z : float, optional
+            Number of standard deviations; ``None``: the two-sided normal quantile at a family-wise level
+            of 5 % over the lags (Bonferroni), so that an estimate that satisfies the bound fails the check
+            in at most 5 % of the noise realisations.
+
+        Returns
+        -------
+        bool
+            Whether every lag is within the bound.
         """
         d = np.abs(np.asarray(d, dtype=float))
         z = _bonferroni_z(d.size) if z is None else float(z)
@@ -861,11 +1415,19 @@ def decay_fit(d, *, Np=None, objective="grid", gamma=None, noise_std=None, z=Non
     Returns
     -------
     DecayFit
+        The fit.
+
+    Raises
+    ------
+    InputError
+        On an empty or non-finite ``d``, an unknown ``objective``, ``objective="truncation"`` without
+        ``Np``, or values out of range.
 
     Notes
     -----
     A finite record says nothing about lags beyond it, and a noisy one nothing below its noise floor:
-    the fit is a *consistency check*, not a proof (T: "these hypotheses need to be validated").
+    the fit is a *consistency check*, not a proof (T §3.5: ``A`` and ``gamma`` "are in general not
+    known beforehand and might need to be verified a posteriori").
 
     Examples
     --------
@@ -928,17 +1490,20 @@ def decay_fit(d, *, Np=None, objective="grid", gamma=None, noise_std=None, z=Non
 
 @dataclass
 class BoundDesign:
-    """Result of :func:`design_theorem36` or :func:`design_theorem37`.
+    """Result of :func:`design_theorem36`, :func:`design_theorem37` or :func:`design_fir_hinf`.
 
     Attributes
     ----------
     rho : ndarray
+        Controller parameters.
     controller : control.TransferFunction
+        ``K(rho)``.
     status : str
         ``"optimal"`` or ``"optimal (constraints active)"``.
     criterion : float
         Correlation criterion ``J_{N,l1}(rho)`` (2.31).
     theorem : str
+        ``"3.6"``, ``"3.7"`` or ``"(3.32)"``.
     bound : FiniteDataBound
         ``c1``, ``c2`` of the theorem.
     t : float
@@ -956,10 +1521,19 @@ class BoundDesign:
     frequencies : ndarray
         Constraint lines (rad/sample).
     Delta_hat : ndarray
+        ``Delta-hat(e^{j w_k})`` at those lines.
     solve_time : float
         Seconds in the solver(s).
     timings : dict
+        Seconds per stage.
     info : dict
+        Design details (lines, ``Phi_r,min``, DC handling, FIR coefficients, ...).
+
+    Notes
+    -----
+    Stability is guaranteed with probability ``p`` (per line, see the module notes) by Theorem 3.6 or
+    3.7 if the assumed ``A, gamma`` and ``sigma`` hold; ``delta_hat <= delta_N`` is what the solver
+    enforced.
     """
 
     rho: np.ndarray
@@ -1091,6 +1665,7 @@ def design_theorem36(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf
     M : control.TransferFunction
         Reference model.
     structure : Structure
+        The controller structure.
     l1 : int
         Instrument lags of the correlation criterion.
     A, gamma : float
@@ -1115,9 +1690,11 @@ def design_theorem36(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf
         by ``|(1 - Ms)K(rho)(e^{jw})| <= t`` on ``n_grid`` frequencies in ``[0, pi]`` (slightly
         optimistic between the grid points).
     n_grid : int
+        Number of frequencies of ``norm="grid"``.
     solver : str
         cvxpy solver (``"CLARABEL"`` or ``"SCS"``).
     solver_options : dict, optional
+        Passed to ``cvxpy.Problem.solve``.
     tol : float
         A line is reported active within ``tol`` of its bound.
 
@@ -1135,6 +1712,11 @@ def design_theorem36(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf
         problem.
     SolverError
         When the solver fails otherwise.
+
+    Notes
+    -----
+    The design T §3.5 proposes after Theorem 3.6: (3.16) with the bound of the theorem, convex
+    because ``||(1 - M)K(rho)||_inf`` enters through an LMI.
     """
     import cvxpy as cp
     _check_norm(norm, n_grid)
@@ -1357,6 +1939,7 @@ def design_theorem37(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf
         cvxpy solver.  For the LMI ``"CLARABEL"`` (accurate; its dense KKT block needs about
         ``2 Np^4`` bytes) or ``"SCS"`` (first order).
     solver_options : dict, optional
+        Passed to ``cvxpy.Problem.solve``.
     tol : float
         Relative tolerance of the cutting-plane scheme.
     max_iter : int
@@ -1419,9 +2002,7 @@ def design_fir_hinf(experiment, M, structure, *, l1, delta_N, Ms=None, L="1-M", 
                     oversample=16, max_memory=6e9):
     """CbT with ``||Delta-hat||_inf <= delta_N`` at *all* frequencies for the FIR model (3.31)-(3.32).
 
-    T (3.32): "the constraint ``||Delta-hat||_inf < 1`` can be implemented using an LMI based on a
-    state-space representation of the FIR model (bounded real lemma)".  A fixed bound, without
-    the finite-data terms of Theorem 3.7 (:func:`design_theorem37`).
+    A fixed bound, without the finite-data terms of Theorem 3.7 (:func:`design_theorem37`).
 
     Parameters
     ----------
@@ -1442,7 +2023,15 @@ def design_fir_hinf(experiment, M, structure, *, l1, delta_N, Ms=None, L="1-M", 
 
     Raises
     ------
-    InfeasibleError, SolverError
+    InfeasibleError
+        When no controller satisfies the constraint.
+    SolverError
+        When the solver fails or the cutting planes do not converge.
+
+    Notes
+    -----
+    T (3.32): "The constraint ``||Delta-hat||_inf < 1`` can be implemented using an LMI based on a
+    state-space representation of the FIR model ([8], chapter 2, bounded real lemma)".
     """
     _check_fir_args(dc, ("line1", "data"), hinf, oversample, max_iter)
     delta_N = _real(delta_N, "delta_N", low=0.0, high=1.0, low_open=True, hint="Theorem 3.1 needs delta_N <= 1.")
