@@ -115,5 +115,8 @@ sphinx:
     # Styles of the generated reproduction pages (paths relative to the repository root).
     html_static_path: ["book/_static"]
     html_css_files: ["ddmrc.css"]
+    # pydata-sphinx-theme: with no default colour mode, the first page a reader opens logs the
+    # console error "Got invalid theme mode" (found by tools/browser_check.py).
+    html_context: {default_mode: auto}
     # suppress_warnings: keep empty unless a warning comes from code that is not ours; say why.
     suppress_warnings: []
