@@ -86,6 +86,7 @@ sphinx:
     - sphinx.ext.napoleon
     # MathJax from _static/mathjax instead of a CDN (sets mathjax_path, copies the files).
     - sphinx-mathjax-offline
+    - sphinx_proof
   config:
     # numpydoc-style docstrings (python-control style), read by napoleon.
     napoleon_google_docstring: false
