@@ -21,6 +21,7 @@ notebook section label that does not exist, are build warnings (errors under ``-
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from docutils import nodes
@@ -28,7 +29,7 @@ from docutils.parsers.rst import Directive
 from sphinx.addnodes import pending_xref
 from sphinx.util import logging
 
-__all__ = ["setup"]
+__all__ = ["setup", "renumber"]
 
 logger = logging.getLogger(__name__)
 
@@ -245,8 +246,69 @@ def _always_reread(app, env, added, changed, removed):
     return out
 
 
+_NUMBERED = re.compile(r"^[a-z]+-(\d+)-(\d+)$")
+_LETTERED = re.compile(r"^asm-([a-z])(\d+)$")
+
+
+def _number(label):
+    m = _NUMBERED.match(label)
+    if m:
+        return int(m.group(1)), int(m.group(2))
+    m = _LETTERED.match(label)
+    if m:
+        return (f"{m.group(1).upper()}{m.group(2)}",)
+    return None
+
+
+def renumber(app, env):
+    """Number the labelled sphinx-proof results as T does (``env-get-updated``, after Sphinx's numbering).
+
+    sphinx-proof numbers theorems, lemmas, ... in sequence (Theorem 1, 2, ...); the book refers to
+    T's results by T's numbers, which their labels carry: ``thm-3-5`` -> Theorem 3.5, ``lem-4-1`` ->
+    Lemma 4.1, ``def-2-1`` -> Definition 2.1 (any ``<prefix>-<chapter>-<number>``), ``asm-a1`` ->
+    Assumption A1.  Headings and every ``{prf:ref}`` (also from notebooks) then read "Theorem 3.5".
+    Results with other labels keep Sphinx's number; ``:nonumber:`` results are left alone.
+
+    Parameters
+    ----------
+    app : sphinx.application.Sphinx
+    env : sphinx.environment.BuildEnvironment
+
+    Returns
+    -------
+    list of str
+        The documents whose numbers changed (to be written again).
+
+    Notes
+    -----
+    Not in T: book infrastructure (T's numbering of its own results).
+    """
+    changed = set()
+    seen = {}
+    for label, info in getattr(env, "proof_list", {}).items():
+        if info.get("nonumber"):
+            continue
+        number = _number(label)
+        if number is None:
+            continue
+        doc, countertype = info["docname"], info["countertype"]
+        numbers = env.toc_fignumbers.get(doc, {}).get(countertype)
+        if numbers is None or label not in numbers:
+            continue            # the page is not in the toc (not numbered)
+        key = (countertype, number)
+        if key in seen and seen[key] != label:
+            logger.warning(f"'{label}' and '{seen[key]}' both become {countertype} "
+                           f"{'.'.join(map(str, number))}; give one of them another label")
+            continue
+        seen[key] = label
+        if numbers[label] != number:
+            numbers[label] = number
+            changed.add(doc)
+    return sorted(changed)
+
+
 def setup(app):
-    """Register the directives, the ``ddmrc_report_dir`` setting and the reading order.
+    """Register the directives, the ``ddmrc_report_dir`` setting, the reading order and T's numbering.
 
     Parameters
     ----------
@@ -262,6 +324,8 @@ def setup(app):
     Not in T: book infrastructure.  ``ddmrc_report_dir`` (default ``"_build/reproduction"``, relative
     to the source folder) is where :func:`ddmrc.report.start` writes by default.
     """
+    app.setup_extension("sphinx_proof")
+    app.connect("env-get-updated", renumber, priority=900)
     app.add_config_value("ddmrc_report_dir", "_build/reproduction", "env")
     app.add_directive("reproduction-status", ReproductionStatus)
     app.add_directive("reproduction-figures", ReproductionFigures)

@@ -1,13 +1,8 @@
-"""The book's sphinx-proof numbering (book/_ext/prf_tnumbers.py): T's numbers from the labels."""
+"""ddmrc.sphinxext: the book's sphinx-proof numbering (T's numbers from the labels)."""
 
-import importlib.util
-from pathlib import Path
 from types import SimpleNamespace
 
-_PATH = Path(__file__).resolve().parents[1] / "book" / "_ext" / "prf_tnumbers.py"
-_spec = importlib.util.spec_from_file_location("prf_tnumbers", _PATH)
-prf_tnumbers = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(prf_tnumbers)
+from ddmrc import sphinxext as prf_tnumbers
 
 
 def _env(labels):
