@@ -122,6 +122,12 @@ class Rational(_Param):
     Ts : float
         Sampling time of the controllers returned by :meth:`controller`.
     name : str
+        Short description.
+
+    Notes
+    -----
+    Not in T, whose controllers are linear in ``rho`` (2.7); B §2.1.2 tunes free denominators, which
+    IFT handles through ``dC/drho`` (B (6)).
 
     Examples
     --------
@@ -177,10 +183,16 @@ class Rational(_Param):
         Parameters
         ----------
         structure : Structure
+            A linearly parameterised structure.
         indices : sequence of int, optional
             Positions of the structure's parameters in the full vector (default ``0..n-1``).
         n_params : int, optional
             Length of the full vector (default ``max(indices) + 1``); the other rows are zero.
+
+        Returns
+        -------
+        Rational
+            The same controller, with the structure's integrators in the fixed denominator.
         """
         if not isinstance(structure, Structure):
             raise InputTypeError(f"`structure` must be a ddmrc.structures.Structure, got {type(structure).__name__}.")
@@ -208,9 +220,27 @@ class Rational(_Param):
         iteration on it takes the steps it would take on the continuous parameters (GN directions are
         invariant under linear reparameterisation), up to the discretisation error.
 
+        Parameters
+        ----------
+        num : array_like, shape (n_params, Ln)
+            Numerator rows ``n_j(s)``, descending powers of ``s``.
+        den : array_like, shape (n_params, Ld), optional
+            Denominator rows ``d_j(s)`` (default: no dependence on ``rho``).
+        num0, den0 : array_like, optional
+            Fixed parts (default 0 and 1).
+        Ts : float
+            Sampling time.
+        name : str
+            Short description.
+
+        Returns
+        -------
+        Rational
+            The discrete-time parameterisation.
+
         Examples
         --------
-        The PID of B §4.1.1 / §5.5, ``(rho_1 s^2 + rho_2 s + rho_3) / (tau s^2 + s)``:
+        The PID of B §4.1.1 and B §5.5, ``(rho_1 s^2 + rho_2 s + rho_3) / (tau s^2 + s)``:
 
         >>> C = Rational.tustin(np.eye(3), den0=[0.01, 1, 0], Ts=0.01)
         >>> np.round(C.coeffs([1.0, 0.0, 0.0])[0], 3)
@@ -237,16 +267,49 @@ class Rational(_Param):
         return cls(conv(num), conv(den), conv(num0)[0], conv(den0)[0], Ts, name=name)
 
     def coeffs(self, rho):
-        """``(num, den)`` q^-1 coefficients at ``rho``."""
+        """``(num, den)`` q^-1 coefficients at ``rho``.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        num, den : ndarray
+            The coefficients.
+        """
         rho = self._check_rho(rho)
         return self.num0 + rho @ self.num, self.den0 + rho @ self.den
 
     def dnum(self, rho):
-        """``d num / d rho_j`` (rows; constant for an affine parameterisation)."""
+        """``d num / d rho_j`` (rows; constant for an affine parameterisation).
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters (not used: the derivative is constant).
+
+        Returns
+        -------
+        ndarray, shape (n_params, Ln)
+            The rows ``n_j``.
+        """
         return self.num
 
     def dden(self, rho):
-        """``d den / d rho_j`` (rows)."""
+        """``d den / d rho_j`` (rows).
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters (not used: the derivative is constant).
+
+        Returns
+        -------
+        ndarray, shape (n_params, Ld)
+            The rows ``d_j``.
+        """
         return self.den
 
 
@@ -262,12 +325,21 @@ class RationalMap(_Param):
     fun : callable
         ``fun(rho) -> (num, den)``, q^-1 coefficients (fixed lengths).
     n_params : int
+        Number of parameters.
     jac : callable, optional
         ``jac(rho) -> (dnum, dden)``, arrays of shape (n_params, len(num)) and (n_params, len(den)).
     Ts : float
+        Sampling time.
     num_delay : int
         Leading coefficients of ``num`` that are zero for every ``rho`` (a delay of ``C``).
     name : str
+        Short description.
+    h : float
+        Step of the central differences (used without ``jac``).
+
+    Notes
+    -----
+    Not in T (see :class:`Rational`): B §2.3.
 
     Examples
     --------
@@ -298,7 +370,18 @@ class RationalMap(_Param):
         return f"<RationalMap {self.name}: {self.n_params} parameters>"
 
     def coeffs(self, rho):
-        """``(num, den)`` q^-1 coefficients at ``rho``."""
+        """``(num, den)`` q^-1 coefficients at ``rho``.
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        num, den : ndarray
+            ``fun(rho)``.
+        """
         b, a = self.fun(self._check_rho(rho))
         return np.atleast_1d(np.asarray(b, dtype=float)), np.atleast_1d(np.asarray(a, dtype=float))
 
@@ -319,11 +402,33 @@ class RationalMap(_Param):
         return dn, dd
 
     def dnum(self, rho):
-        """``d num / d rho_j`` (rows)."""
+        """``d num / d rho_j`` (rows).
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        ndarray, shape (n_params, len(num))
+            From ``jac`` or central differences.
+        """
         return self._jac(rho)[0]
 
     def dden(self, rho):
-        """``d den / d rho_j`` (rows)."""
+        """``d den / d rho_j`` (rows).
+
+        Parameters
+        ----------
+        rho : array_like
+            Parameters.
+
+        Returns
+        -------
+        ndarray, shape (n_params, len(den))
+            From ``jac`` or central differences.
+        """
         return self._jac(rho)[1]
 
 
@@ -560,6 +665,10 @@ class IFTIteration:
         Of those, the candidates whose normal experiment was run and found unstable or diverging (they
         are counted in ``experiments``); the others had unstable gradient filters and were rejected
         before any experiment.
+
+    Notes
+    -----
+    Not in T: B (7) is the update from ``rho_i`` to ``rho_{i+1}``.
     """
 
     iteration: int
@@ -591,7 +700,13 @@ class IFTResult:
     status : str
         ``"completed"``, ``"converged (tol)"`` or ``"stalled: ..."`` (no admissible step).
     method : str
+        Which scheme produced the result.
     settings : dict
+        The arguments of the run.
+
+    Notes
+    -----
+    Not in T.  ``experiments`` is the cost to compare with T's methods, which use one experiment.
     """
 
     rho: np.ndarray
@@ -641,7 +756,24 @@ class IFTResult:
         """Plot ``J`` against the iteration (``x="iteration"``) or the experiments (``x="experiments"``).
 
         The measured ``J`` is drawn; with ``nominal`` and a linear plant, the noise-free ``J`` too (dashed).
-        Returns the matplotlib axes.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw; a new figure if None.
+        x : {"iteration", "experiments"}
+            The horizontal axis.
+        nominal : bool
+            Also draw the noise-free ``J`` when it is known and differs.
+        label : str, optional
+            Legend label of the measured ``J``.
+        **kw
+            Passed to :meth:`matplotlib.axes.Axes.semilogy`.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes.
         """
         import matplotlib.pyplot as plt
 
@@ -661,7 +793,20 @@ class IFTResult:
         return ax
 
     def plot_parameters(self, ax=None, names=None):
-        """Plot each parameter against the iteration (B Fig. 2.18-2.24, 5.20).  Returns the axes."""
+        """Plot each parameter against the iteration (B Fig. 2.18-2.24, 5.20).
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw; a new figure if None.
+        names : sequence of str, optional
+            Legend labels of the parameters (default ``rho_1, rho_2, ...``).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -689,6 +834,10 @@ class HFSResult:
         Final controllers.
     experiments : int
         Plant experiments run in both phases.
+
+    Notes
+    -----
+    Not in T: B §4.3.
     """
 
     feedback: IFTResult
@@ -698,7 +847,18 @@ class HFSResult:
     experiments: int
 
     def plot(self, axes=None):
-        """``J_fb`` and ``J_ff`` against the iteration (B Fig. 4.20, 4.23).  Returns the two axes."""
+        """``J_fb`` and ``J_ff`` against the iteration (B Fig. 4.20, 4.23).
+
+        Parameters
+        ----------
+        axes : sequence of two matplotlib.axes.Axes, optional
+            Where to draw; a new figure if None.
+
+        Returns
+        -------
+        sequence of matplotlib.axes.Axes
+            The two axes.
+        """
         import matplotlib.pyplot as plt
 
         if axes is None:
@@ -1110,7 +1270,9 @@ def ift(plant, structure, rho0, *, r, M=None, yd=None, iterations=10, step=1.0, 
 
     Notes
     -----
-    Each iteration runs the normal experiment ``r^1 = r`` and the gradient experiment
+    Not in T: IFT is the iterative alternative that T chapter 1 (§1.2.1) contrasts with its one-shot
+    methods; the algorithm follows B §2.1-§2.2.  Each iteration runs the normal experiment ``r^1 = r``
+    and the gradient experiment
     ``r^2 = r - y^1(rho_i)`` with the controller ``C(rho_i)`` (B §2.1, one-degree-of-freedom case).
     ``ytilde = y^1 - y^d`` is a perfect realisation of the error, and
     ``est[dy/drho] = (1/C) dC/drho y^2``, ``est[du/drho] = (1/C) dC/drho u^2``, so
@@ -1183,7 +1345,8 @@ max_halvings, tol, y_limit, nominal, progress
 
     Notes
     -----
-    Three experiments per iteration (B §2.1): ``r^1 = r``, ``r^2 = r - y^1(rho_i)``, ``r^3 = r``.
+    Not in T (see :func:`ift`).  Three experiments per iteration (B §2.1): ``r^1 = r``,
+    ``r^2 = r - y^1(rho_i)``, ``r^3 = r``.
     ``ytilde = y^1 - y^d``; with ``T_0 y ~ y^3 - y^2``,
 
         est[dy/drho] = (1/C_r) [ (dC_r/drho - dC_y/drho) y^3 + dC_y/drho y^2 ],
@@ -1298,7 +1461,7 @@ class _HFSFeedforward(_Problem):
 def hfs(plant, K, F, rho_K, rho_F, *, r, d, M=None, yd=None, iterations=(13, 10), step=0.2,
         direction="gauss-newton", lam=(0.0, 0.0), scale="mean", seed=None, tol=None, repeat_D=False,
         bfgs_init="identity", max_halvings=10, y_limit=None, nominal=True, progress=False):
-    """The Hamamoto-Fukuda-Sugie IFT scheme: feedback, then feedforward tuning (B §4.3, Fig. 4.13).
+    """The Hamamoto-Fukuda-Sugie IFT scheme: feedback, then feedforward tuning (B §4.3, B Fig. 4.13).
 
     The loop is ``u = F(rho_b) r + K(rho_a)(y^d - y)``, ``y^d = T_d r``: with ``F = T_d/P`` the
     tracking does not depend on ``K`` (conditional feedback), so ``K`` is tuned for low sensitivity
@@ -1344,11 +1507,11 @@ def hfs(plant, K, F, rho_K, rho_F, *, r, d, M=None, yd=None, iterations=(13, 10)
 
     Notes
     -----
-    Feedback phase, ``J_fb(rho_a) = s (sum y^2 + lambda_a sum u^2)``.  Experiment A: ``u_f = 0``,
+    Not in T: B §4.3.  Feedback phase, ``J_fb(rho_a) = s (sum y^2 + lambda_a sum u^2)``.  Experiment A: ``u_f = 0``,
     ``y^d = 0``, the test signal ``d`` at the output, so ``y = S d``, ``u = -K y``.  Experiment B:
     ``d = 0``, ``u_f = y(rho_a)`` injected at the plant input gives ``f_y = P S y`` and ``f_u = S y``,
     and ``dy/drho_j = -K'_j f_y``, ``du/drho_j = -K'_j f_u`` (B uses ``u = K y``; the signs follow the
-    negative feedback of Fig. 4.13).  Feedforward phase with ``K`` fixed,
+    negative feedback of B Fig. 4.13).  Feedforward phase with ``K`` fixed,
     ``J_ff(rho_b) = s (sum (y - y^d)^2 + lambda_b sum u^2)``: Experiment C runs the loop with
     ``F(rho_b)``, Experiment D injects ``u_f = r`` with ``d = y^d = 0`` and gives ``r_y = P S r``,
     ``r_u = S r``, so ``dy/drho_j = F'_j r_y``, ``du/drho_j = F'_j r_u``.  No ``1/K`` or ``1/F`` is
@@ -1400,7 +1563,22 @@ def mask(r, length):
     """Time weights that mask ``length`` samples after every change of ``r`` (B §4.1, ``J_m``).
 
     The signal is taken to be at rest (0) before ``t = 0``, so a step at ``t = 0`` is masked too.
-    Returns an array of ones and zeros, one per sample of ``r``.
+
+    Parameters
+    ----------
+    r : array_like
+        The reference.
+    length : int
+        Samples masked after each change.
+
+    Returns
+    -------
+    ndarray
+        Ones and zeros, one per sample of ``r``.
+
+    Notes
+    -----
+    Not in T: B §4.1 masks the transients after the reference steps, so that IFT fits the rest.
 
     Examples
     --------
@@ -1420,8 +1598,31 @@ def mask(r, length):
 def decreasing_mask(r, length, decrement, minimum=0):
     """A mask whose length decreases by ``decrement`` samples per iteration (B §4.1.1).
 
-    Returns a callable ``i -> mask(r, max(length - i decrement, minimum))`` for the ``weights``
-    argument of :func:`ift`.
+    Parameters
+    ----------
+    r : array_like
+        The reference.
+    length : int
+        Mask length at iteration 0.
+    decrement : int
+        Samples removed per iteration.
+    minimum : int, optional
+        Smallest mask length.
+
+    Returns
+    -------
+    callable
+        ``i -> mask(r, max(length - i decrement, minimum))``, for the ``weights`` argument of
+        :func:`ift`.
+
+    Raises
+    ------
+    InputError
+        If ``decrement`` or ``minimum`` is negative.
+
+    Notes
+    -----
+    Not in T: B §4.1.1.
     """
     if decrement < 0 or minimum < 0:
         raise InputError("`decrement` and `minimum` must be non-negative numbers of samples.")
@@ -1445,9 +1646,37 @@ def _loop_parts(structure, Cy):
 def response(plant, structure, rho, r, *, Cy=None, seed=None, noise=False):
     """Closed-loop output and input for the reference ``r`` from rest: ``u = C_r r - C_y y``.
 
-    With ``Cy=None`` the loop is 1-DOF (``C_y = C_r = C``).  ``noise=False`` (linear plants) gives the
-    noise-free response; ``noise=True`` runs one experiment with the plant's noise (any plant).
-    Returns ``(y, u)``, or raises :class:`~ddmrc.InputError` if the loop is unstable or diverges.
+    Parameters
+    ----------
+    plant : LinearPlant or any plant of the plant protocol
+        The plant.
+    structure : Structure or Rational
+        The controller (``C_r``, and ``C`` of the 1-DOF loop).
+    rho : array_like
+        Parameters.
+    r : array_like
+        Reference.
+    Cy : Structure or Rational, optional
+        Feedback controller; None for the 1-DOF loop (``C_y = C_r = C``).
+    seed : int, SeedSequence or Generator, optional
+        Seed of the plant's noise (with ``noise=True``).
+    noise : bool
+        False (linear plants): the noise-free response; True: one experiment with the plant's
+        noise (any plant).
+
+    Returns
+    -------
+    y, u : ndarray
+        Output and input.
+
+    Raises
+    ------
+    InputError
+        If the loop is unstable or diverges.
+
+    Notes
+    -----
+    Not in T: the normal experiment of B §2.1.
     """
     Cr, Cyr = _loop_parts(structure, Cy)
     rho = _rho(rho, Cr.n_params, "rho")
@@ -1464,7 +1693,42 @@ def criterion(plant, structure, rho, *, r, M=None, yd=None, Cy=None, lam=0.0, we
               scale="mean", seed=None, noise=False):
     """The IFT criterion (B (4), §4.1) of one controller, noise-free on a linear plant.
 
-    Parameters as in :func:`ift`; ``weights`` must be an array here.  ``inf`` if the loop is unstable.
+    Parameters
+    ----------
+    plant : LinearPlant or any plant of the plant protocol
+        The plant.
+    structure : Structure or Rational
+        The controller (``C_r`` if ``Cy`` is given).
+    rho : array_like
+        Parameters.
+    r : array_like
+        Reference (``N`` samples, from rest).
+    M : control.TransferFunction, optional
+        Reference model: ``y^d = M r`` (B (3)).
+    yd : array_like, optional
+        Desired output, instead of ``M``.
+    Cy : Structure or Rational, optional
+        Feedback controller of a 2-DOF loop ``u = C_r r - C_y y`` (``structure`` is then ``C_r``);
+        None for the 1-DOF loop ``u = C (r - y)``.
+    lam : float
+        Weight of the control effort.
+    weights, weights_u : array_like, optional
+        Time weights of the output error and of the control effort (arrays here, not callables).
+    scale : {"mean", "half-mean", "sum"} or float
+        As in :func:`ift`.
+    seed : int, SeedSequence or Generator, optional
+        Seed of the plant's noise (with ``noise=True``).
+    noise : bool
+        Evaluate on one noisy experiment instead of the noise-free response.
+
+    Returns
+    -------
+    float
+        ``J``; ``inf`` if the loop is unstable.
+
+    Notes
+    -----
+    Not in T: B (4).  T's criteria are ``J_mr`` (2.1) and ``J`` (2.6), in the frequency domain.
     """
     Ts = float(plant.Ts)
     r = _signal(r, "r")
@@ -1482,12 +1746,55 @@ def gradient_estimate(plant, structure, rho, *, r, M=None, yd=None, Cy=None, lam
                       weights_u=None, scale="mean", seed=None, reuse_normal=False, hessian="biased"):
     """One IFT gradient estimate at ``rho`` from the experiments of one iteration (B (6)).
 
-    Returns ``(J, grad, R, experiments)``: the measured criterion, the gradient estimate, the
-    Gauss-Newton matrix (8) and the number of plant experiments used.  With a noise-free linear plant
-    the estimate is the exact gradient of ``J``; with noise it is unbiased (B §2.1).  With
-    ``hessian="unbiased"`` the gradient experiments are repeated with independent noise, ``grad`` is the
-    mean of the two estimates and ``R`` the symmetrised cross product (unbiased, not necessarily
-    positive definite); otherwise ``R`` is (8) from one set (biased upwards by the noise).
+    Parameters
+    ----------
+    plant : LinearPlant or any plant of the plant protocol
+        The plant.
+    structure : Structure or Rational
+        The controller (``C_r`` if ``Cy`` is given).
+    rho : array_like
+        Parameters (must stabilise the plant).
+    r : array_like
+        Reference (``N`` samples, from rest).
+    M : control.TransferFunction, optional
+        Reference model: ``y^d = M r`` (B (3)).
+    yd : array_like, optional
+        Desired output, instead of ``M``.
+    Cy : Structure or Rational, optional
+        Feedback controller of a 2-DOF loop ``u = C_r r - C_y y`` (``structure`` is then ``C_r``);
+        None for the 1-DOF loop ``u = C (r - y)``.
+    lam, weights, weights_u, scale
+        As in :func:`ift` (weights of iteration 0 if callables).
+    seed : int, SeedSequence or Generator, optional
+        Root of the noise of the experiments.
+    reuse_normal : bool
+        For a 2-DOF loop, use the normal experiment in place of the third one (as in :func:`ift2`).
+    hessian : {"biased", "unbiased"}
+        As in :func:`ift`.
+
+    Returns
+    -------
+    J : float
+        The measured criterion.
+    grad : ndarray
+        The gradient estimate.
+    R : ndarray
+        The Gauss-Newton matrix (8).
+    experiments : int
+        Plant experiments used.
+
+    Raises
+    ------
+    InputError
+        If ``rho`` is not admissible or does not stabilise the plant, or ``hessian`` is unknown.
+
+    Notes
+    -----
+    Not in T: B (6) and (8).  With a noise-free linear plant the estimate is the exact gradient of
+    ``J``; with noise it is unbiased (B §2.1).  With ``hessian="unbiased"`` the gradient experiments are
+    repeated with independent noise, ``grad`` is the mean of the two estimates and ``R`` the symmetrised
+    cross product (unbiased, not necessarily positive definite); otherwise ``R`` is (8) from one set
+    (biased upwards by the noise).
     """
     Cr, Cyr = _loop_parts(structure, Cy)
     rho = _rho(rho, Cr.n_params, "rho")
@@ -1516,10 +1823,46 @@ def known_plant_optimum(plant, structure, rho0, *, r, M=None, yd=None, Cy=None, 
                         weights_u=None, scale="mean", max_nfev=200):
     """Minimiser of the noise-free IFT criterion computed with the known (linear) plant.
 
-    Levenberg-Marquardt on the residuals ``sqrt(s w_y) ytilde`` and ``sqrt(s lam w_u) u`` with the exact
-    Jacobian (the noise-free IFT gradient signals).  Returns ``(rho, J)``.  This is the point IFT
-    converges to on a noise-free plant from a close enough start; with noise, IFT minimises the
-    expected criterion, which also contains the noise term of B (4).
+    Parameters
+    ----------
+    plant : LinearPlant
+        The plant (its noise is ignored).
+    structure : Structure or Rational
+        The controller (``C_r`` if ``Cy`` is given).
+    rho0 : array_like
+        Starting point.
+    r : array_like
+        Reference (``N`` samples, from rest).
+    M : control.TransferFunction, optional
+        Reference model: ``y^d = M r`` (B (3)).
+    yd : array_like, optional
+        Desired output, instead of ``M``.
+    Cy : Structure or Rational, optional
+        Feedback controller of a 2-DOF loop ``u = C_r r - C_y y`` (``structure`` is then ``C_r``);
+        None for the 1-DOF loop ``u = C (r - y)``.
+    lam, weights, weights_u, scale
+        As in :func:`ift` (weights of iteration 0 if callables).
+    max_nfev : int
+        Evaluations of Levenberg-Marquardt.
+
+    Returns
+    -------
+    rho : ndarray
+        The minimiser found.
+    J : float
+        The criterion there.
+
+    Raises
+    ------
+    InputTypeError
+        If ``plant`` is not a :class:`~ddmrc.plants.LinearPlant`.
+
+    Notes
+    -----
+    Not in T.  Levenberg-Marquardt on the residuals ``sqrt(s w_y) ytilde`` and ``sqrt(s lam w_u) u``
+    with the exact Jacobian (the noise-free IFT gradient signals).  This is the point IFT converges to
+    on a noise-free plant from a close enough start; with noise, IFT minimises the expected criterion,
+    which also contains the noise term of B (4).
     """
     from scipy.optimize import least_squares
 
@@ -1567,13 +1910,39 @@ def known_plant_optimum(plant, structure, rho0, *, r, M=None, yd=None, Cy=None, 
 def model_reference_optimum(G, M, structure, rho0, *, F=None, n=4096, max_nfev=200):
     """Minimiser of T's model reference criterion ``J_mr = ||F (M - C G/(1 + C G))||_2^2`` (T (2.1)).
 
-    Computed with the known plant ``G`` on ``n`` equally spaced frequencies (the rectangle rule of
-    :func:`ddmrc.evaluation.criterion_Jmr`) by Levenberg-Marquardt with the exact Jacobian
-    ``dT/drho_j = G S^2 dC/drho_j``, from ``rho0``.  The floor that both CbT and IFT (with a white
-    reference and a long horizon) approach.  Returns ``(rho, J_mr)``; ``J_mr`` is ``inf`` if
-    ``K(rho)`` does not stabilise ``G``: the frequency response of a destabilised loop can still match
-    ``M`` closely, so the unconstrained minimiser may lie outside the stabilising set (restrict the
-    structure, e.g. drop an integral term, and minimise again).
+    Parameters
+    ----------
+    G : control.TransferFunction
+        The known plant.
+    M : control.TransferFunction
+        Reference model.
+    structure : Structure or Rational
+        The controller parameterisation.
+    rho0 : array_like
+        Starting point.
+    F : control.TransferFunction, optional
+        Weighting filter of (2.1).
+    n : int
+        Number of equally spaced frequencies (the rectangle rule of
+        :func:`ddmrc.evaluation.criterion_Jmr`).
+    max_nfev : int
+        Evaluations of Levenberg-Marquardt.
+
+    Returns
+    -------
+    rho : ndarray
+        The minimiser found.
+    J_mr : float
+        ``J_mr`` there; ``inf`` if ``K(rho)`` does not stabilise ``G``.
+
+    Notes
+    -----
+    The non-convex criterion (2.1), minimised by Levenberg-Marquardt with the exact Jacobian
+    ``dT/drho_j = G S^2 dC/drho_j``, from ``rho0``: the floor that both CbT (through its convex
+    approximation (2.6)) and IFT (with a white reference and a long horizon) approach.  The frequency
+    response of a destabilised loop can still match ``M`` closely, so the unconstrained minimiser may
+    lie outside the stabilising set (restrict the structure, e.g. drop an integral term, and minimise
+    again).
     """
     from scipy.optimize import least_squares
 
