@@ -305,3 +305,15 @@ def test_segment():
         e.segment(10, 5)
     with pytest.raises(InputError, match="integer"):
         e.segment(1.5)
+
+
+def test_example_csv_is_what_the_script_writes(tmp_path):
+    """The shipped example is reproducible: tools/make_example_csv.py writes the same bytes."""
+    import runpy
+
+    script = os.path.join(os.path.dirname(__file__), "..", "tools", "make_example_csv.py")
+    make = runpy.run_path(script)["make"]
+    out = tmp_path / "example.csv"
+    make(str(out))
+    with open(EXAMPLE, "rb") as f:
+        assert out.read_bytes() == f.read()
