@@ -40,6 +40,19 @@ parts:
         sections:
           - file: notebooks/ift_bindi
           - file: notebooks/compare_ift_cbt
+  - caption: Using ddmrc
+    chapters:
+      - file: book/own_data
+        sections:
+          - file: notebooks/own_data
+      - file: book/cluster
+      - file: book/performance
+  - caption: Reproduction
+    chapters:
+      - file: book/reproduction
+      - file: book/reproduction_figures
   - caption: Reference
     chapters:
+      - file: book/theorems
       - file: book/api
+      - file: book/references

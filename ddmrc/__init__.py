@@ -15,6 +15,7 @@ from . import (
                data,
                evaluation,
                exceptions,
+               export,
                identification,
                modelbased,
                montecarlo,
@@ -45,6 +46,6 @@ __all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "In
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
            "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds",
            "validate", "validation", "eiv", "pem", "inverse_controller", "box_jenkins", "model_based", "fir_model",
-           "identification", "modelbased", "accuracy", "ift", "IFTResult", "report"]
+           "identification", "modelbased", "accuracy", "ift", "IFTResult", "report", "export"]
 
 __version__ = "0.1.0"

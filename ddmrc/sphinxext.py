@@ -307,6 +307,27 @@ def renumber(app, env):
     return sorted(changed)
 
 
+def _dedupe_scripts(app, pagename, templatename, context, doctree):
+    """Drop duplicated inline ``<script>`` blocks (a Sphinx 7 bug, fixed in Sphinx 8.2).
+
+    Sphinx < 8.2 adds an inline script that an extension registers after the builder started (e.g.
+    sphinx-thebe's ``const THEBE_JS_URL = ...``) twice, once with filename None and once with ''
+    (sphinx-doc/sphinx#13402); Jupyter Book 1.x pins Sphinx 7, and the second ``const`` is an uncaught
+    SyntaxError on every page (found by tools/browser_check.py).
+    """
+    scripts = context.get("script_files")
+    if not isinstance(scripts, list):
+        return
+    seen, keep = set(), []
+    for js in scripts:
+        key = (getattr(js, "filename", js) or "", getattr(js, "priority", None),
+               tuple(sorted(getattr(js, "attributes", {}).items())))
+        if key not in seen:
+            seen.add(key)
+            keep.append(js)
+    scripts[:] = keep
+
+
 def setup(app):
     """Register the directives, the ``ddmrc_report_dir`` setting, the reading order and T's numbering.
 
@@ -331,4 +352,5 @@ def setup(app):
     app.add_directive("reproduction-figures", ReproductionFigures)
     app.connect("env-before-read-docs", _read_generated_last)
     app.connect("env-get-outdated", _always_reread)
+    app.connect("html-page-context", _dedupe_scripts)
     return {"version": "0.1", "parallel_read_safe": False, "parallel_write_safe": True}
