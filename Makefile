@@ -2,8 +2,10 @@
 #
 #   make venv    create .venv (python3.11) and install environment.txt + ddmrc (editable)
 #   make book    execute every notebook and build the book into _build/html (warnings are errors)
-#   make test    unit tests (tests/), nbval on every notebook (notebooks/*.ipynb) and a -W build
-#                of the book without execution (book-check)
+#   make test    unit tests (tests/), nbval on every notebook (notebooks/*.ipynb), the full book
+#                build (executes every notebook again, warnings are errors; writes the reproduction
+#                records the generated status page shows) and the browser check of the built book
+#   make book-check  a -W build of the book without executing notebooks (fast check of the prose)
 #   make clean   remove build and test artefacts (keeps .venv and the simulation caches;
 #                `make distclean` removes those too)
 
@@ -39,7 +41,7 @@ BOOK_FLAGS := --path-output . --config book/_config.yml --toc $(BOOK_TOC) -W --k
 .PHONY: help venv book book-check test unit nbval lint doctest clean distclean
 
 help:
-	@echo "make venv | book | test | unit | nbval | lint | doctest | clean | distclean"
+	@echo "make venv | book | book-check | browser | test | unit | nbval | lint | doctest | clean | distclean"
 
 venv: $(STAMP)
 
@@ -58,13 +60,15 @@ $(STAMP): environment.txt pyproject.toml
 book: venv
 	$(NB_ENV) $(BIN)/jupyter-book build . $(BOOK_FLAGS)
 
-# Unit tests and notebooks are two pytest runs (different options, separate summaries); both
-# always run and `make test` fails if either fails.
+# Unit tests, notebooks, the book and the browser check always all run; `make test` fails if any
+# fails. nbval checks the notebooks' numbers; the book build executes them again (figures are made
+# at build time, and the generated pages need records from this run) and the browser check opens
+# every page of that build in headless Chromium.
 test: venv
 	@status=0; \
 	$(MAKE) --no-print-directory unit || status=1; \
 	$(MAKE) --no-print-directory nbval || status=1; \
-	$(MAKE) --no-print-directory book-check || status=1; \
+	{ $(MAKE) --no-print-directory book && $(MAKE) --no-print-directory browser; } || status=1; \
 	if [ $$status -ne 0 ]; then echo "make test: FAILED (see above)"; fi; \
 	exit $$status
 
