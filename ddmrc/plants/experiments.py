@@ -69,6 +69,7 @@ def open_loop_experiment(plant, r, *, period=None, noise_std=None, snr=None, see
     Parameters
     ----------
     plant : LinearPlant or any plant of the plant protocol
+        The plant (stable, for an open-loop experiment).
     r : array_like
         Excitation (a whole number of periods if ``period`` is given).
     period : int, optional
@@ -76,6 +77,7 @@ def open_loop_experiment(plant, r, *, period=None, noise_std=None, snr=None, see
     noise_std, snr : float, optional
         Output noise by standard deviation or by SNR (variance ratio); default: the plant's own.
     seed : int, SeedSequence or Generator, optional
+        Seed of the noise.
     warmup_periods : int
         For plants without a transfer function: periods run before recording.
 
@@ -90,6 +92,11 @@ def open_loop_experiment(plant, r, *, period=None, noise_std=None, snr=None, see
         On bad signals, or a linear plant with poles outside the unit circle (use the closed-loop
         scheme).  Poles on the unit circle (an integrator) are accepted; a periodic steady state
         then needs an input without energy at those frequencies (zero mean for an integrator).
+
+    Notes
+    -----
+    The scheme of T §2.2.1 for stable plants; the data of the error (2.10) and of the stability
+    constraint (3.6).  With ``period`` the data satisfy A5 exactly (no transient).
     """
     r = _check_periodic(r, period)
     rng = _rng(seed)
@@ -137,6 +144,7 @@ def closed_loop_experiment(plant, controller, r, reference=None, *, period=None,
     Parameters
     ----------
     plant : LinearPlant or any plant of the plant protocol
+        The plant (may be unstable).
     controller : control.TransferFunction
         The stabilising controller ``K_s`` (the tuning methods do not need it; it only runs the
         experiment).
@@ -157,6 +165,11 @@ def closed_loop_experiment(plant, controller, r, reference=None, *, period=None,
     ------
     InputError
         If the controller does not stabilise a linear plant, or on bad signals.
+
+    Notes
+    -----
+    The scheme of T §2.2.2 for unstable plants (T Fig. 2.2): the data of the error (2.11) and of the
+    closed-loop stability constraint (3.19).  T §2.5 adds a reference ``alpha_d`` (Fig. 2.8).
     """
     r = _check_periodic(r, period)
     ref = np.zeros(r.size) if reference is None else np.asarray(reference, dtype=float)

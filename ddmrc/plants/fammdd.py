@@ -299,6 +299,25 @@ def wrist_distance(ltilde, params=None):
     bisector, and the wrist lies on the bisector at distance ``b`` from both:
     ``l = a cos l~ + sqrt(b^2 - a^2 sin^2 l~)``.
 
+    Parameters
+    ----------
+    ltilde : float or array_like
+        ``l~`` in rad.
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+
+    Returns
+    -------
+    float or ndarray
+        ``l`` in m.
+
+    Notes
+    -----
+    T §2.5: "``l`` is a nonlinear function of the controlled variable ``l~``" (Fig. 2.6, Fig. 2.7); T
+    gives no formula, this is the five-bar geometry of the model.
+
+    Examples
+    --------
     >>> round(float(wrist_distance(1.0)), 4)
     0.4148
     """
@@ -312,7 +331,29 @@ def wrist_distance(ltilde, params=None):
 
 
 def ltilde_of_distance(distance, params=None):
-    """Inverse of :func:`wrist_distance` on ``0 < l~ < pi/2``."""
+    """Inverse of :func:`wrist_distance` on ``0 < l~ < pi/2``.
+
+    Parameters
+    ----------
+    distance : float
+        Wrist distance ``l`` (m), inside the reach of the arms.
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+
+    Returns
+    -------
+    float
+        ``l~`` in rad.
+
+    Raises
+    ------
+    InputError
+        If ``distance`` is outside the range of :func:`wrist_distance` on ``(0, pi/2)``.
+
+    Notes
+    -----
+    The pose for a given ``l``, to study how the plant of T §2.5 changes with the wrist distance.
+    """
     from scipy.optimize import brentq
 
     P = FammddParameters() if params is None else params
@@ -387,6 +428,23 @@ def initial_controller(params=None, crossover=20.0):
     A lead filter with a second-order low-pass, designed on the rigid-body model ``2 K_t / (J s^2)``:
     crossover ``crossover`` rad/s, lead zero at a third and pole at three times the crossover (about
     50 degrees of phase), low-pass at 10 times the crossover.  Discretised with the Tustin rule.
+
+    Parameters
+    ----------
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+    crossover : float, optional
+        Crossover frequency (rad/s).
+
+    Returns
+    -------
+    control.TransferFunction
+        ``K_alpha``, sampled at ``params.Ts``.
+
+    Notes
+    -----
+    T §2.5 says only that "an initial stabilizing controller ``K_alpha`` is available" for the
+    closed-loop experiment of Fig. 2.8; this one is ours.
     """
     P = FammddParameters() if params is None else params
     JL, _ = P.linkage_inertia()
@@ -617,7 +675,13 @@ class FammddRobot:
 
     # --- inspection --------------------------------------------------------------------------
     def joint_states(self):
-        """Positions and velocities of the seven joints: frame, rotor 1, hub 1, elbow 1, rotor 2, hub 2, elbow 2."""
+        """Positions and velocities of the seven joints: frame, rotor 1, hub 1, elbow 1, rotor 2, hub 2, elbow 2.
+
+        Returns
+        -------
+        positions, velocities : ndarray, shape (7,)
+            Joint angles (rad) and angular velocities (rad/s).
+        """
         import pybullet as pb
         s = pb.getJointStates(self._body, list(range(7)), physicsClientId=self._cid)
         return np.array([x[0] for x in s]), np.array([x[1] for x in s])
@@ -629,7 +693,13 @@ class FammddRobot:
         return 0.5 * (q1 + q2), 0.5 * (q1 - q2)
 
     def wrist_position(self):
-        """World positions (x, y) of the two forearm tips; they coincide when the chain is closed."""
+        """World positions (x, y) of the two forearm tips; they coincide when the chain is closed.
+
+        Returns
+        -------
+        list of two ndarray, shape (2,)
+            ``(x, y)`` of each forearm tip (m).
+        """
         import pybullet as pb
         out = []
         for link in (_FORE1, _FORE2):
@@ -639,29 +709,68 @@ class FammddRobot:
         return out
 
     def constraint_error(self):
-        """Distance between the two forearm tips (m): how well PyBullet keeps the five-bar closed."""
+        """Distance between the two forearm tips (m): how well PyBullet keeps the five-bar closed.
+
+        Returns
+        -------
+        float
+            The distance (m).
+        """
         p1, p2 = self.wrist_position()
         return float(np.hypot(*(p1 - p2)))
 
     def wrist_distance(self):
-        """Present distance ``l`` of the wrist from the main axis (m)."""
+        """Present distance ``l`` of the wrist from the main axis (m).
+
+        Returns
+        -------
+        float
+            ``l`` of the mean of the two forearm tips (m).
+        """
         p1, p2 = self.wrist_position()
         return float(np.hypot(*((p1 + p2) / 2)))
 
     def linearized(self, ltilde=None, Ts=None):
-        """Zero-order-hold sampled linear model ``u_k1 -> alpha`` about rest at ``l~`` (default: the set point).
+        """Zero-order-hold sampled linear model ``u_k1 -> alpha`` about rest at ``l~``.
 
         No friction, quantisation or saturation; ``K_l~`` does not enter (the channels are decoupled).
-        Returns a :class:`control.TransferFunction` in powers of ``q^-1``.
+
+        Parameters
+        ----------
+        ltilde : float, optional
+            Pose (default: the set point of ``K_l~``).
+        Ts : float, optional
+            Sampling time (default: the robot's).
+
+        Returns
+        -------
+        control.TransferFunction
+            In powers of ``q^-1`` (:func:`linearized`).
         """
         return linearized(self.params, self.ltilde_ref if ltilde is None else ltilde, Ts)
 
     def render(self, width=640, height=480, *, yaw=40.0, pitch=-32.0, distance=1.2, target=(0.18, 0.0, 0.0),
                top=False):
-        """Picture of the robot (PyBullet's TinyRenderer, no display needed): ``height x width x 3`` uint8.
+        """Picture of the robot (PyBullet's TinyRenderer, no display needed).
 
-        ``top=True`` looks straight down from far away (nearly orthographic, x to the right, y up), for the
-        top view of T Fig 2.6.
+        Parameters
+        ----------
+        width, height : int
+            Image size in pixels.
+        yaw, pitch : float
+            Camera angles (degrees).
+        distance : float
+            Camera distance to ``target`` (m).
+        target : tuple of float
+            Point the camera looks at (m).
+        top : bool
+            Look straight down from far away (nearly orthographic, x to the right, y up), for the top
+            view of T Fig. 2.6.
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width, 3)
+            RGB image.
         """
         import pybullet as pb
 
@@ -729,16 +838,23 @@ def linearized(params=None, ltilde=None, Ts=None, channel="alpha"):
     Parameters
     ----------
     params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
     ltilde : float, optional
         Pose (default: the nominal ``l~``).
     Ts : float, optional
         Sampling time (default ``params.Ts``).
     channel : {"alpha", "ltilde"}
+        Which channel.
 
     Returns
     -------
     control.TransferFunction
         In powers of ``q^-1``; the rigid-body double integrator appears as a double pole at 1.
+
+    Notes
+    -----
+    The model behind the measured FRF of T Fig. 2.9 ("the first anti-resonance and resonance are
+    situated around 150 rad/s"); the designs use only the data.
     """
     from scipy.signal import cont2discrete, ss2tf
 
@@ -755,7 +871,28 @@ def linearized(params=None, ltilde=None, Ts=None, channel="alpha"):
 
 
 def linearized_ss(params=None, ltilde=None, Ts=None, channel="alpha"):
-    """The same linear model as :func:`linearized` as a discrete :class:`control.StateSpace` (ZOH)."""
+    """The same linear model as :func:`linearized` as a discrete :class:`control.StateSpace` (ZOH).
+
+    Parameters
+    ----------
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+    ltilde : float, optional
+        Pose (default: the nominal ``l~``).
+    Ts : float, optional
+        Sampling time (default ``params.Ts``).
+    channel : {"alpha", "ltilde"}
+        Which channel.
+
+    Returns
+    -------
+    control.StateSpace
+        The sampled model (better conditioned than the transfer function for closed-loop poles).
+
+    Notes
+    -----
+    See :func:`linearized` (T Fig. 2.9).
+    """
     import control
     from scipy.signal import cont2discrete
 
@@ -767,7 +904,25 @@ def linearized_ss(params=None, ltilde=None, Ts=None, channel="alpha"):
 
 
 def frequency_response(system, w):
-    """``H(e^{jw})`` at ``w`` (rad/sample) of a discrete transfer function or state-space system."""
+    """``H(e^{jw})`` at ``w`` (rad/sample) of a discrete transfer function or state-space system.
+
+    Parameters
+    ----------
+    system : control.TransferFunction or control.StateSpace
+        A discrete SISO system.
+    w : array_like
+        Frequencies in rad/sample.
+
+    Returns
+    -------
+    ndarray of complex
+        The response.
+
+    Notes
+    -----
+    Not in T: evaluates state-space controllers (the Laguerre controller of order 30 of T §2.5,
+    Fig. 2.10) where their transfer function is numerically unusable.
+    """
     import control
 
     from ..systems import freqresp
@@ -788,6 +943,24 @@ def closed_loop_poles(controller, params=None, ltilde=None):
 
     Computed as eigenvalues of the closed-loop state matrix (the Laguerre network's triangular state
     matrix keeps them accurate where the roots of a characteristic polynomial would not be).
+
+    Parameters
+    ----------
+    controller : control.TransferFunction or control.StateSpace
+        The controller ``K_alpha``, sampled at ``params.Ts``.
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+    ltilde : float, optional
+        Pose (default: the nominal ``l~``).
+
+    Returns
+    -------
+    ndarray of complex
+        The closed-loop poles (z-plane).
+
+    Notes
+    -----
+    Not in T: the model-based check of the controllers of T §2.5 (which T verified on the robot).
     """
     import control
 
@@ -811,7 +984,26 @@ def closed_loop_poles(controller, params=None, ltilde=None):
 
 
 def stabilises_linearization(controller, params=None, ltilde=None):
-    """True if ``controller`` stabilises the linear model (:func:`closed_loop_poles` inside the unit circle)."""
+    """True if ``controller`` stabilises the linear model (:func:`closed_loop_poles` inside the unit circle).
+
+    Parameters
+    ----------
+    controller : control.TransferFunction or control.StateSpace
+        The controller.
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+    ltilde : float, optional
+        Pose (default: the nominal ``l~``).
+
+    Returns
+    -------
+    bool
+        Whether every closed-loop pole has modulus below 1.
+
+    Notes
+    -----
+    Not in T (see :func:`closed_loop_poles`).
+    """
     return bool(np.all(np.abs(closed_loop_poles(controller, params, ltilde)) < 1.0))
 
 
@@ -837,7 +1029,33 @@ def reference_frequency(periods, Np=4095, Ts=1e-3, target=0.25):
 
 
 def reference_signal(n, periods, Np=4095, Ts=1e-3, amplitude=0.6, target=0.25):
-    """``alpha_d = amplitude sin(2 pi f t)`` over ``n`` samples, ``f`` from :func:`reference_frequency`."""
+    """``alpha_d = amplitude sin(2 pi f t)`` over ``n`` samples, ``f`` from :func:`reference_frequency`.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    periods : int
+        Periods of the record (sets ``f``).
+    Np : int, optional
+        Period of the PRBS.
+    Ts : float, optional
+        Sampling time (s).
+    amplitude : float, optional
+        Amplitude (rad).
+    target : float, optional
+        Approximate frequency (Hz).
+
+    Returns
+    -------
+    ndarray
+        ``alpha_d``.
+
+    Notes
+    -----
+    T §2.5: "a sinusoid of about 0.25 Hz with amplitude 0.6 radians is applied to ``alpha_d(t)``",
+    at a frequency chosen between the lines excited by ``r``.
+    """
     f, _ = reference_frequency(periods, Np, Ts, target)
     t = np.arange(n) * Ts
     return amplitude * np.sin(2 * np.pi * f * t)
@@ -847,6 +1065,20 @@ def cache_location(start=None):
     """``.ddmrc_cache/fammdd`` in the repository root (the folder with ``pyproject.toml`` above ``start``).
 
     Falls back to ``./.ddmrc_cache/fammdd`` outside a checkout.  ``make distclean`` removes it.
+
+    Parameters
+    ----------
+    start : str or path-like, optional
+        Where to start looking upwards (default: the current working directory).
+
+    Returns
+    -------
+    str
+        The folder.
+
+    Notes
+    -----
+    Not in T: where :func:`tuning_experiment` keeps its runs.
     """
     from pathlib import Path
 
@@ -963,7 +1195,7 @@ def _memory(memory):
 
 def tuning_experiment(controller, *, periods=150, nbits=12, amplitude=0.24, reference_amplitude=0.6,
                       reference_target=0.25, params=None, ltilde=None, seed=0, warmup_periods=2, memory=True):
-    """The closed-loop experiment of T §2.5 (Fig 2.8) on the robot, cached.
+    """The closed-loop experiment of T §2.5 (Fig. 2.8) on the robot, cached.
 
     ``r``: a PRBS of period ``2^nbits - 1`` (T: 4095) and amplitude ``amplitude`` (T: 0.24) added at the
     controller output; ``alpha_d``: a sinusoid of amplitude ``reference_amplitude`` (T: 0.6 rad) near
@@ -977,6 +1209,24 @@ def tuning_experiment(controller, *, periods=150, nbits=12, amplitude=0.24, refe
         The controller in the loop, sampled at ``params.Ts``; a state-space realisation (e.g.
         :meth:`ddmrc.structures.Structure.realization`) for controllers such as the Laguerre controller of
         order 30, whose transfer function is numerically unusable.
+    periods : int
+        Periods recorded.
+    nbits : int
+        PRBS register length (period ``2^nbits - 1``).
+    amplitude : float
+        PRBS amplitude.
+    reference_amplitude : float
+        Amplitude of ``alpha_d`` (rad).
+    reference_target : float
+        Approximate frequency of ``alpha_d`` (Hz).
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+    ltilde : float, optional
+        Pose (default: the nominal ``l~``).
+    seed : int
+        Seed of the encoder noise.
+    warmup_periods : int
+        Periods run before recording.
     memory : bool, str or joblib.Memory
         ``True``: cache in :func:`cache_location`; a path: cache there; ``False``: no cache.
 
@@ -986,10 +1236,17 @@ def tuning_experiment(controller, *, periods=150, nbits=12, amplitude=0.24, refe
         Periodic closed-loop data (``r``, ``y = alpha``, ``u1``, ``u2 = u_k1``); ``info`` also holds
         ``reference`` (``alpha_d``), ``ltilde`` (measured), ``n_saturated`` and ``constraint_error``.
 
+    Raises
+    ------
+    InputError
+        If ``params`` is not a :class:`FammddParameters`.
+
     Notes
     -----
-    The loop is that of :func:`~ddmrc.plants.closed_loop_experiment` (``u1 = K(alpha_d - y)``,
-    ``u2 = u1 + r``), run here so that the controller may also be a state-space realisation.
+    T §2.5: ``N = 150 Np`` samples with ``Np = 4095`` at 1 ms, recorded "according to the scheme of
+    Figure 2.2".  The loop is that of :func:`~ddmrc.plants.closed_loop_experiment`
+    (``u1 = K(alpha_d - y)``, ``u2 = u1 + r``), run here so that the controller may also be a state-space
+    realisation.  The cache key includes :data:`MODEL_VERSION`.
     """
     P = FammddParameters() if params is None else params
     if not isinstance(P, FammddParameters):
@@ -1005,7 +1262,27 @@ def tuning_experiment(controller, *, periods=150, nbits=12, amplitude=0.24, refe
 
 @dataclass
 class RobotCheck:
-    """Outcome of :func:`robot_check`: does a controller stabilise the PyBullet robot?"""
+    """Outcome of :func:`robot_check`: does a controller stabilise the PyBullet robot?
+
+    Attributes
+    ----------
+    stable : bool
+        The verdict.
+    reason : str
+        Why (the first test that failed, or the RMS error of a bounded run).
+    seconds : float
+        How long the loop ran (shorter when abandoned).
+    rms_error : tuple of float
+        RMS tracking error over each third of the run (rad).
+    max_error : float
+        Largest tracking error (rad).
+    n_saturated : int
+        Samples with a saturated amplifier.
+
+    Notes
+    -----
+    Not in T, which tested its controllers on the robot itself (T §2.5).
+    """
 
     stable: bool
     reason: str
@@ -1029,9 +1306,36 @@ def robot_check(controller, *, seconds=12.0, params=None, ltilde=None, amplitude
     over the first 4.1 s, so keep ``seconds`` >= 12).  The
     long experiments of the notebooks confirm the verdict for the controllers they use.
 
+    Parameters
+    ----------
+    controller : control.TransferFunction or control.StateSpace
+        The controller, sampled at ``params.Ts``.
+    seconds : float
+        Length of the run (s).
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+    ltilde : float, optional
+        Pose (default: the nominal ``l~``).
+    amplitude : float
+        PRBS amplitude.
+    reference_amplitude : float
+        Amplitude of ``alpha_d`` (rad).
+    seed : int
+        Seed of the encoder noise.
+    bound : float
+        Tracking error (rad) beyond which the run is abandoned as unstable.
+    memory : bool, str or joblib.Memory
+        Cache, as in :func:`tuning_experiment`.
+
     Returns
     -------
     RobotCheck
+        The verdict and the numbers behind it.
+
+    Notes
+    -----
+    Not in T: a check of the nonlinear robot for the controllers of T §2.5 (``K_1``, ``K_2``), whose
+    stability Theorem 3.1 guarantees only for the linear plant and asymptotically.
     """
     P = FammddParameters() if params is None else params
     spec = _controller_spec(controller, P.Ts)
@@ -1073,12 +1377,42 @@ def _check(params, ltilde, spec, seconds, amplitude, ref_amplitude, seed, bound,
 
 def tracking_run(controller, *, seconds=1.0, params=None, ltilde=None, reference_amplitude=0.6, periods=150,
                  amplitude=0.0, seed=0, memory=True):
-    """The robot from rest tracking ``alpha_d`` (T Fig 2.14, 2.17): ``(t, alpha_d, alpha)`` over ``seconds``.
+    """The robot from rest tracking ``alpha_d`` (T Fig. 2.14, 2.17) over ``seconds``.
 
     ``alpha_d`` is the sinusoid of :func:`tuning_experiment` for a record of ``periods`` periods (the same
     frequency as in that experiment), starting at 0 at ``t = 0`` with the robot at rest; ``amplitude``
     adds the PRBS (default: none, to see the tracking alone).  Compare ``alpha`` with the response of
     the reference model to ``alpha_d`` (both start from rest).
+
+    Parameters
+    ----------
+    controller : control.TransferFunction or control.StateSpace
+        The controller, sampled at ``params.Ts``.
+    seconds : float
+        Length of the run (s).
+    params : FammddParameters, optional
+        Physical parameters (default: the nominal values).
+    ltilde : float, optional
+        Pose (default: the nominal ``l~``).
+    reference_amplitude : float
+        Amplitude of ``alpha_d`` (rad).
+    periods : int
+        Record length that sets the frequency of ``alpha_d``.
+    amplitude : float
+        PRBS amplitude (0: none).
+    seed : int
+        Seed of the encoder noise.
+    memory : bool, str or joblib.Memory
+        Cache, as in :func:`tuning_experiment`.
+
+    Returns
+    -------
+    t, alpha_d, alpha : ndarray
+        Time (s), reference and measured angle (rad).
+
+    Notes
+    -----
+    T Fig. 2.14 and 2.17 show these responses (normalised) for ``K_1`` and ``K_2``.
     """
     P = FammddParameters() if params is None else params
     spec = _controller_spec(controller, P.Ts)

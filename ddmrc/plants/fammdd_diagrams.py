@@ -33,9 +33,20 @@ def change_of_variables(ax=None):
     ``u_m1 = u_k1 + u_k2`` and ``u_m2 = u_k1 - u_k2``; the measured motor angles give
     ``alpha = (alpha1 + alpha2)/2`` and ``l~ = (alpha1 - alpha2)/2``.
 
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into; by default a new figure sized to the diagram.
+
     Returns
     -------
     matplotlib.figure.Figure
+        The block diagram.
+
+    Notes
+    -----
+    T §2.5, Fig. 2.7: the two motors are driven through this change of variables, so that ``alpha``
+    (the rotation of the arm) and ``l~`` (a function of the wrist distance) are controlled separately.
     """
     import schemdraw.dsp as dsp
 
@@ -88,9 +99,20 @@ def tuning_setup(ax=None):
     output, as in T Fig 2.2); ``u_k2 = K_l~ (l~_ref - l~)``; the block "FAMMDD" includes the change of
     variables of T Fig 2.7.  The recorded signals are ``r``, ``u1``, ``u2`` and ``alpha``.
 
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into; by default a new figure sized to the diagram.
+
     Returns
     -------
     matplotlib.figure.Figure
+        The block diagram.
+
+    Notes
+    -----
+    T §2.5, Fig. 2.8: the closed-loop scheme of Fig. 2.2 with the initial controller ``K_alpha`` and a
+    reference ``alpha_d``; the data of the closed-loop error (2.11).
     """
     import schemdraw.dsp as dsp
 
@@ -134,9 +156,25 @@ def schematic(ax=None, params=None, ltilde=None, alpha=0.35):
     Drawn from the kinematics of :func:`ddmrc.plants.fammdd.wrist_distance` at ``l~`` (default: nominal)
     and the rotation ``alpha`` (rad).
 
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into; by default a new figure.
+    params : FammddParameters, optional
+        Geometry (default: the nominal parameters).
+    ltilde : float, optional
+        ``l~`` in rad (default: the nominal one).
+    alpha : float, optional
+        Rotation of the arm in rad.
+
     Returns
     -------
     matplotlib.figure.Figure
+        The figure of ``ax`` (or the new one).
+
+    Notes
+    -----
+    T §2.5, Fig. 2.6 (a schematic); ``l`` is a nonlinear function of ``l~ = (alpha1 - alpha2)/2``.
     """
     from matplotlib.patches import Arc, Circle
 

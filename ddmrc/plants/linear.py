@@ -20,6 +20,18 @@ class LTIFilter:
 
     Used to run controllers in loops with plants that only offer ``step`` (PyBullet models).
 
+    Parameters
+    ----------
+    num : array_like or control.TransferFunction
+        Numerator in powers of q^-1, or a transfer function (then ``den`` is ignored).
+    den : array_like
+        Denominator in powers of q^-1 (``den[0] != 0``).
+
+    Notes
+    -----
+    Not in T: the implementation of ``K(rho)`` in the closed loop of T Fig. 2.2 on plants simulated
+    sample by sample.
+
     Examples
     --------
     >>> f = LTIFilter([1.0], [1.0, -1.0])   # integrator
@@ -39,7 +51,18 @@ class LTIFilter:
 
     @classmethod
     def from_tf(cls, sys):
-        """Filter from a :class:`control.TransferFunction`."""
+        """Filter from a :class:`control.TransferFunction`.
+
+        Parameters
+        ----------
+        sys : control.TransferFunction
+            A discrete SISO system.
+
+        Returns
+        -------
+        LTIFilter
+            The filter, at zero state.
+        """
         return cls(*qcoeffs(sys))
 
     def reset(self):
@@ -47,7 +70,18 @@ class LTIFilter:
         self.z[:] = 0.0
 
     def step(self, x):
-        """Output for the input sample ``x``."""
+        """Output for the input sample ``x``.
+
+        Parameters
+        ----------
+        x : float
+            Input sample.
+
+        Returns
+        -------
+        float
+            Output sample (the state is advanced).
+        """
         b, a, z = self.b, self.a, self.z
         y = b[0] * x + (z[0] if z.size else 0.0)
         if z.size:
@@ -70,6 +104,16 @@ class LinearPlant:
         Stable, monic noise model (default 1: white output noise).
     noise_std : float
         Standard deviation of ``e`` (0: noise free).
+
+    Raises
+    ------
+    InputError
+        If ``H`` is unstable or ``noise_std`` is negative.
+
+    Notes
+    -----
+    T's plant model: ``y = G u + v`` with ``v = H_v e`` (assumption A2 of T §2.2.3), the noise
+    uncorrelated with the excitation (A1).
     """
 
     def __init__(self, G, *, H=None, noise_std=0.0):
@@ -89,7 +133,24 @@ class LinearPlant:
         return f"LinearPlant(G={self._g}, noise_std={self.noise_std})"
 
     def noise(self, n, rng, noise_std=None, warmup=500):
-        """``n`` samples of ``v = H e`` (stationary: a warm-up of ``warmup`` samples is discarded)."""
+        """``n`` samples of ``v = H e`` (stationary: a warm-up of ``warmup`` samples is discarded).
+
+        Parameters
+        ----------
+        n : int
+            Number of samples.
+        rng : int, numpy.random.Generator or None
+            Seed or generator.
+        noise_std : float, optional
+            Standard deviation of ``e`` (default: the plant's).
+        warmup : int, optional
+            Samples discarded before ``v(0)``.
+
+        Returns
+        -------
+        ndarray
+            The noise (zeros if the standard deviation is 0).
+        """
         s = self.noise_std if noise_std is None else noise_std
         if s == 0:
             return np.zeros(n)
@@ -97,13 +158,39 @@ class LinearPlant:
         return lfilter(*self._h, e)[warmup:]
 
     def simulate(self, u, *, noise_std=None, seed=None):
-        """Output for the input ``u`` from zero initial state, plus noise."""
+        """Output for the input ``u`` from zero initial state, plus noise.
+
+        Parameters
+        ----------
+        u : array_like
+            Input samples.
+        noise_std : float, optional
+            Standard deviation of ``e`` (default: the plant's).
+        seed : int, numpy.random.Generator or None
+            Seed of the noise.
+
+        Returns
+        -------
+        ndarray
+            ``G u + H e``.
+        """
         u = np.asarray(u, dtype=float)
         return lfilter(*self._g, u) + self.noise(u.size, seed, noise_std)
 
     # --- plant protocol -------------------------------------------------------------------
     def reset(self, seed=None):
-        """Zero state, new noise stream; returns the first measurement ``y(0)``."""
+        """Zero state, new noise stream.
+
+        Parameters
+        ----------
+        seed : int, numpy.random.Generator or None
+            Seed of the noise stream.
+
+        Returns
+        -------
+        float
+            The first measurement ``y(0)`` (noise only).
+        """
         self._fg = LTIFilter(*self._g)
         self._fh = LTIFilter(*self._h)
         self._rng = _rng(seed)
@@ -115,7 +202,23 @@ class LinearPlant:
         return self._fh.step(self._rng.normal(0.0, self.noise_std))
 
     def step(self, u):
-        """Apply ``u`` for one sample (zero-order hold); return the next measurement ``y(t+1)``."""
+        """Apply ``u`` for one sample (zero-order hold); return the next measurement ``y(t+1)``.
+
+        Parameters
+        ----------
+        u : float
+            Input sample.
+
+        Returns
+        -------
+        float
+            The next measurement.
+
+        Raises
+        ------
+        InputError
+            If the plant has a direct feedthrough (``b0 != 0``).
+        """
         if self._g[0][0] != 0:
             raise InputError("step() needs a strictly proper plant (b0 = 0): with a direct feedthrough the "
                              "measurement would depend on the input of the same sample.")

@@ -143,6 +143,13 @@ class TorsionalParameters:
     torque_noise_std : float
         Standard deviation of a white torque disturbance on disc 1, held over each sample (N m):
         amplifier current noise and torque ripple.
+
+    Notes
+    -----
+    Not in T: T §3.6.3 gives no parameters of its setup.  These come from the ECP manual and the
+    other sources listed in the module docstring; the drive damping and the weight radius are
+    calibrated so that the model shows what T reports (an integrator, two resonances below the
+    Nyquist frequency, the closed loop of Fig. 3.5).
     """
 
     disc_inertia: tuple = (0.0025, 0.0018, 0.0018)
@@ -195,7 +202,16 @@ class TorsionalParameters:
         """Linear continuous-time model (no friction, saturation, offset or quantisation).
 
         State ``x = [theta_1, theta_2, theta_3, omega_1, omega_2, omega_3]`` (rad, rad/s), input ``u``
-        (V), output ``y = theta_3`` in degrees.  Returns ``(A, B, C)``.
+        (V), output ``y = theta_3`` in degrees.
+
+        Returns
+        -------
+        A : ndarray, shape (6, 6)
+            State matrix.
+        B : ndarray, shape (6, 1)
+            Input matrix.
+        C : ndarray, shape (1, 6)
+            Output matrix (degrees).
         """
         J = np.array(self.inertia)
         K = np.zeros((3, 3))
@@ -214,7 +230,15 @@ class TorsionalParameters:
     def modes(self):
         """Natural frequencies (rad/s) and damping ratios of the two shaft modes, and the real poles.
 
-        Returns ``(wn, zeta, real_poles)``.
+        Returns
+        -------
+        wn : ndarray
+            Natural frequencies of the two shaft modes (rad/s).
+        zeta : ndarray
+            Their damping ratios.
+        real_poles : ndarray
+            The real poles of :meth:`state_space`, in descending order (the rigid-body mode
+            gives the integrator, a pole at 0).
         """
         ev = np.linalg.eigvals(self.state_space()[0])
         cx = ev[ev.imag > 1e-9]
@@ -295,6 +319,10 @@ class TorsionalPlant:
     exactly while the other torques stay below the breakaway value (stick) and opposes its motion
     with the friction torque otherwise (slip).  The physics is deterministic: :meth:`reset` rebuilds the
     world, and the only random element, the torque disturbance, is drawn from the seed.
+
+    T §3.6.3 describes the setup in words only (the top disc's angle in degrees, an integrator, two
+    strong resonances, ``Ts`` = 60 ms, a minimum-phase sampled model); the parameters come from the
+    sources in the module docstring, not from T.
     """
 
     def __init__(self, params=None, *, Ts=0.06, substeps=40, **overrides):
@@ -408,7 +436,18 @@ class TorsionalPlant:
 
     # --- plant protocol ----------------------------------------------------------------------
     def reset(self, seed=None):
-        """Discs at rest at angle 0, a new disturbance stream; returns the first measurement ``y(0)`` (deg)."""
+        """Discs at rest at angle 0, a new disturbance stream.
+
+        Parameters
+        ----------
+        seed : int, numpy.random.Generator or None
+            Seed of the torque disturbance.
+
+        Returns
+        -------
+        float
+            The first measurement ``y(0)`` (deg).
+        """
         self._build()
         self._rng = _rng(seed)
         self._theta = [0.0, 0.0, 0.0]
@@ -425,7 +464,18 @@ class TorsionalPlant:
         return th
 
     def step(self, u):
-        """Apply the amplifier command ``u`` (V) for one sample; return the encoder angle ``y(t+1)`` (deg)."""
+        """Apply the amplifier command ``u`` (V) for one sample; return the encoder angle ``y(t+1)`` (deg).
+
+        Parameters
+        ----------
+        u : float
+            Amplifier command (V), saturated at ``u_max``.
+
+        Returns
+        -------
+        float
+            The quantised angle of the top disc (deg).
+        """
         pb = _pybullet()
 
         u = float(u)
@@ -484,14 +534,27 @@ class TorsionalPlant:
         return np.degrees(self._omega)
 
     def modes(self):
-        """``(wn, zeta, real_poles)`` of the linear model (:meth:`TorsionalParameters.modes`)."""
+        """``(wn, zeta, real_poles)`` of the linear model (:meth:`TorsionalParameters.modes`).
+
+        Returns
+        -------
+        tuple of ndarray
+            As :meth:`TorsionalParameters.modes`.
+        """
         return self.params.modes()
 
     def linearized(self, Ts=None):
         """Zero-order-hold sampled linear model (no friction, saturation, offset or quantisation).
 
-        Returns a :class:`control.TransferFunction` in degrees per volt, sampled at ``Ts`` (default the
-        plant's), in powers of ``q^-1`` (use :func:`ddmrc.systems.qcoeffs`).
+        Parameters
+        ----------
+        Ts : float, optional
+            Sampling time (default: the plant's).
+
+        Returns
+        -------
+        control.TransferFunction
+            Degrees per volt, in powers of ``q^-1`` (use :func:`ddmrc.systems.qcoeffs`).
         """
         from scipy.signal import cont2discrete, ss2tf
 
@@ -509,7 +572,21 @@ class TorsionalPlant:
     def render(self, width=640, height=480, *, yaw=160.0, pitch=-20.0, distance=1.15, target=(0.0, 0.0, 0.34)):
         """Picture of the model (PyBullet's TinyRenderer, no display needed).
 
-        Returns an ``height x width x 3`` uint8 RGB array (the analogue of T Fig 3.4).
+        Parameters
+        ----------
+        width, height : int
+            Image size in pixels.
+        yaw, pitch : float
+            Camera angles (degrees).
+        distance : float
+            Camera distance to ``target`` (m).
+        target : tuple of float
+            Point the camera looks at (m).
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width, 3)
+            RGB image (the analogue of T Fig. 3.4).
         """
         pb = _pybullet()
 
