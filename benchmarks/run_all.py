@@ -34,7 +34,7 @@ compared with each other:
 
 Run from the repository root::
 
-    .venv/bin/python benchmarks/run_all.py            # the full run, ~30 min on a quiet 2-core machine
+    .venv/bin/python benchmarks/run_all.py            # the full run, 30 min or more on a quiet 2-core machine
     .venv/bin/python benchmarks/run_all.py --quick    # small sizes, short LMI cap, two notebooks (~2 min)
     .venv/bin/python benchmarks/run_all.py --report-only   # rebuild the page fragment and figures from the JSON
 
