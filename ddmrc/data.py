@@ -33,7 +33,12 @@ __all__ = ["Experiment", "read_csv", "TransientWarning"]
 class TransientWarning(UserWarning):
     """The first period of a periodic record differs from the others: probably a transient.
 
-    Issued by :meth:`Experiment.from_csv` (T assumption A5: periodic data in steady state).
+    Issued by :meth:`Experiment.from_csv`.
+
+    Notes
+    -----
+    T assumption A5 and §2.4.4: periodic data must be in steady state (the transient removed), or
+    the period averages and the exact correlations (2.45) are biased.
     """
 
 
@@ -293,6 +298,9 @@ class Experiment:
     period : int, optional
         Period ``Np`` of periodic data: ``len(r)`` must be a whole number of periods and the
         data must be in periodic steady state.
+    info : dict, optional
+        Free-form metadata (e.g. the file a record came from, the plant's settings); not used by
+        any estimator.
 
     Raises
     ------
@@ -308,6 +316,12 @@ class Experiment:
     >>> exp = Experiment(r, np.roll(r, 1), period=63)
     >>> exp.N, exp.n_periods, exp.closed_loop
     (252, 4, False)
+
+    Notes
+    -----
+    The data of the tuning schemes of T §2.2: open loop (T Fig 2.1, ``y = G r + v``) or closed loop
+    with any stabilising controller (T Fig 2.2, ``u2 = u1 + r``).  Periodic data (T §2.4.4, A5) give
+    the exact correlations (2.45) and the periodic stability estimate (3.15)-(3.16).
     """
 
     r: np.ndarray

@@ -48,6 +48,11 @@ class Coefficients:
         Number of leading zeros of ``num``: ``u(t)`` depends on ``e(t - delay)`` and older.
     n_int : int
         Number of integrators, the roots of ``den`` at ``q = 1`` (factors ``1 - q^-1``).
+
+    Notes
+    -----
+    The controller ``K(q^-1, rho) = beta^T(q^-1) rho`` of T (2.7) written as one ratio of polynomials
+    in ``q^-1``, the form a difference equation needs.
     """
 
     num: np.ndarray
@@ -57,7 +62,13 @@ class Coefficients:
     n_int: int = 0
 
     def to_dict(self):
-        """The coefficients as a JSON-ready dict (lists of floats)."""
+        """The coefficients as a JSON-ready dict (lists of floats).
+
+        Returns
+        -------
+        dict
+            ``num``, ``den``, ``Ts``, ``delay``, ``n_int`` and a ``convention`` string.
+        """
         return {"num": [float(c) for c in self.num], "den": [float(c) for c in self.den], "Ts": self.Ts,
                 "delay": self.delay, "n_int": self.n_int,
                 "convention": "u = (num/den) e, polynomials in q^-1 (num[i] multiplies e(t-i)), "

@@ -18,7 +18,31 @@ __all__ = ["run", "child_seed", "memory", "binomial_interval"]
 
 
 def child_seed(seed, i, n_runs=None):
-    """The ``SeedSequence`` of run ``i`` (the same one :func:`run` passes)."""
+    """The ``SeedSequence`` of run ``i`` (the same one :func:`run` passes), to reproduce one run alone.
+
+    Parameters
+    ----------
+    seed : int
+        The root seed given to :func:`run`.
+    i : int
+        Index of the run (0-based).
+    n_runs : int, optional
+        Ignored (the child does not depend on the number of runs); accepted for symmetry with :func:`run`.
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        Child ``i`` of ``SeedSequence(seed)`` (spawn key ``(i,)``).
+
+    Notes
+    -----
+    Not in T: reproducibility of the Monte Carlo studies (e.g. T §3.6.2, Table 4.1).
+
+    Examples
+    --------
+    >>> child_seed(0, 3).spawn_key
+    (3,)
+    """
     return np.random.SeedSequence(seed).spawn(i + 1)[i]
 
 
@@ -113,14 +137,59 @@ def _collect(it, n_runs, progress, desc):
 
 
 def memory(location=".ddmrc_cache", verbose=0):
-    """A :class:`joblib.Memory` cache for expensive simulations."""
+    """A :class:`joblib.Memory` cache for expensive simulations.
+
+    Parameters
+    ----------
+    location : str or path
+        Cache folder (git-ignored in the book; ``make distclean`` removes it).  On a cluster, a shared
+        folder lets every worker reuse the cache.
+    verbose : int
+        joblib's verbosity.
+
+    Returns
+    -------
+    joblib.Memory
+
+    Notes
+    -----
+    Not in T: caching of simulations (the FAMMDD and torsional PyBullet experiments take minutes).
+    """
     return Memory(location, verbose=verbose)
 
 
 def binomial_interval(k, n, level=0.95):
     """Estimate and Wilson score interval of a proportion ``k/n``.
 
-    Returns ``(p_hat, low, high, std)`` with ``std = sqrt(p(1-p)/n)`` the binomial standard error.
+    Parameters
+    ----------
+    k : int
+        Number of successes (e.g. controllers validated).
+    n : int
+        Number of runs.
+    level : float
+        Confidence level of the interval.
+
+    Returns
+    -------
+    tuple of float
+        ``(p_hat, low, high, std)`` with ``std = sqrt(p(1-p)/n)`` the binomial standard error.
+
+    Raises
+    ------
+    InputError
+        If ``n <= 0``.
+
+    Notes
+    -----
+    Used to compare Monte Carlo counts with T's (T §3.6.2: "4 of 100 destabilise", Table 4.1),
+    which T reports without an uncertainty.
+
+    Examples
+    --------
+    >>> p, lo, hi, sd = binomial_interval(98, 100)
+    >>> round(lo, 3), round(hi, 3)
+    (0.93, 0.994)
     """
     from scipy.stats import norm
 
@@ -131,4 +200,4 @@ def binomial_interval(k, n, level=0.95):
     den = 1 + z * z / n
     centre = (p + z * z / (2 * n)) / den
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return p, max(0.0, centre - half), min(1.0, centre + half), float(np.sqrt(p * (1 - p) / n))
+    return float(p), float(max(0.0, centre - half)), float(min(1.0, centre + half)), float(np.sqrt(p * (1 - p) / n))

@@ -53,7 +53,13 @@ _SOURCES = ("T", "P", "B")
 
 
 class ReproductionError(AssertionError):
-    """A recorded quantity does not have the expected outcome (matches / differs)."""
+    """A recorded quantity does not have the expected outcome (matches / differs).
+
+    Notes
+    -----
+    Not in T: book infrastructure.  Raised by :func:`record` when a quantity of T, P or B does not come
+    out as the notebook says; an ``AssertionError``, so nbval reports the cell as failed.
+    """
 
 
 # --------------------------------------------------------------------------------------------
@@ -81,6 +87,12 @@ class Tolerance:
         Significance level of the two-count test (kind ``"counts"``).
     low, high : float, optional
         The interval ours must lie in (kind ``"interval"``).
+
+    Notes
+    -----
+    Not in T: book infrastructure. The comparison rules of REPRODUCTION.md: rounded numbers within
+    half a unit of the last printed digit, Monte Carlo counts with binomial uncertainty, means with
+    their standard error.
     """
 
     kind: str
@@ -138,6 +150,11 @@ def counts(n, *, n_thesis=None, level=0.05):
     Returns
     -------
     Tolerance
+
+    Notes
+    -----
+    Not in T: T reports counts (e.g. T §3.6.2, Table 4.1) without uncertainty; both counts are
+    binomial, so a difference of a few runs in 100 is expected.
     """
     if int(n) != n or n < 1:
         raise InputError(f"`n` must be a positive integer number of runs, got {n!r}.")
@@ -157,6 +174,10 @@ def se(value, k=3.0):
     Returns
     -------
     Tolerance
+
+    Notes
+    -----
+    Not in T: book infrastructure. For Monte Carlo means such as the mean J of T Tables 5.1-5.3.
     """
     if not np.isfinite(value) or value < 0:
         raise InputError(f"`value` (a standard error) must be finite and >= 0, got {value!r}.")
@@ -174,6 +195,10 @@ def rel(value):
     Returns
     -------
     Tolerance
+
+    Notes
+    -----
+    Not in T: book infrastructure. For values whose scale is known only roughly.
     """
     if not np.isfinite(value) or value < 0:
         raise InputError(f"`value` (a relative tolerance) must be finite and >= 0, got {value!r}.")
@@ -190,6 +215,10 @@ def interval(low, high):
     Returns
     -------
     Tolerance
+
+    Notes
+    -----
+    Not in T: book infrastructure. For targets such as the resonance near 150 rad/s of T Fig 2.9.
     """
     if not low <= high:
         raise InputError(f"`low` must not exceed `high`, got [{low!r}, {high!r}].")
@@ -241,6 +270,10 @@ class Record:
         Fisher's exact test (counts).
     detail : str
         How the comparison came out (difference, interval, ...).
+
+    Notes
+    -----
+    Not in T: book infrastructure. One row of the generated status page.
     """
 
     item: str
@@ -410,6 +443,10 @@ def default_directory(start_dir=None):
     Returns
     -------
     Path or None
+
+    Notes
+    -----
+    Not in T: book infrastructure. The book's records live in _build/reproduction (git-ignored).
     """
     env = os.environ.get("DDMRC_REPORT_DIR")
     if env:
@@ -440,6 +477,10 @@ def start(notebook, directory=None):
     -------
     Path or None
         The file the records are written to.
+
+    Notes
+    -----
+    Not in T: book infrastructure. Call once at the top of each notebook.
     """
     global _SESSION
     if not isinstance(notebook, str) or not re.fullmatch(r"[A-Za-z0-9_\-]+", notebook):
@@ -458,6 +499,10 @@ def session():
     -------
     dict
         ``{"notebook", "path", "records", "figures"}``.
+
+    Notes
+    -----
+    Not in T: book infrastructure. For inspection in a notebook.
     """
     return {"notebook": _SESSION.notebook, "path": _SESSION.path, "records": list(_SESSION.records),
             "figures": list(_SESSION.figures)}
@@ -505,8 +550,9 @@ def record(item, ours, thesis, tolerance=None, unit="", *, quantity=None, source
 
     Notes
     -----
-    Counts of Monte Carlo runs are compared with binomial uncertainty (Fisher's exact test on the
-    two counts), Monte Carlo means with their standard error; never by choosing seeds.
+    Not in T: book infrastructure.  Counts of Monte Carlo runs are compared with binomial uncertainty
+    (Fisher's exact test on the two counts), Monte Carlo means with their standard error; never by
+    choosing seeds.
     """
     if not isinstance(item, str) or not item.strip():
         raise InputError("`item` must be the name of an item of REPRODUCTION.md, e.g. 'Table 4.1'.")
@@ -569,6 +615,11 @@ def figure(item, fig, thesis_figure, description, *, caption=None, name=None, dp
     -------
     Path or None
         The PNG file (``None`` when the session is in memory only).
+
+    Notes
+    -----
+    Not in T: book infrastructure. The figures side-by-side page shows each saved figure beside the
+    description of T's (or P's, B's) figure.
     """
     _check_item(item)
     n = len(_SESSION.figures) + 1
@@ -596,6 +647,10 @@ def load_records(directory):
     -------
     list of dict
         One entry per notebook: ``{"notebook", "started", "records": [...], "figures": [...]}``.
+
+    Notes
+    -----
+    Not in T: book infrastructure. Used by ddmrc.sphinxext to build the generated pages.
     """
     d = Path(directory)
     out = []
@@ -637,6 +692,11 @@ def parse_items(text):
     -------
     list of dict
         ``{"item", "source", "section", "what", "target"}``.
+
+    Notes
+    -----
+    Not in T: book infrastructure. REPRODUCTION.md lists T's figures, tables and examples chapter by
+    chapter.
     """
     items = []
     section = None
@@ -679,6 +739,10 @@ def items(root=None):
     -------
     list of dict
         As :func:`parse_items`; empty when no book is found.
+
+    Notes
+    -----
+    Not in T: book infrastructure. The item names that record accepts inside the book.
     """
     r = Path(root) if root is not None else _book_root()
     if r is None or not (r / ITEMS_FILE).is_file():

@@ -72,14 +72,7 @@ API_PAGE = Path(__file__).resolve().parents[1] / "book" / "api.md"
 
 # Modules whose docstrings are being edited in other sessions (issue 9). Remove a module from this
 # set once its docstrings pass; an XPASS in the test report says that it is time.
-PENDING = {
-    "ddmrc",               # ddmrc/__init__.py
-    "ddmrc.report",
-    "ddmrc.montecarlo",
-    "ddmrc.data",
-    "ddmrc.export",        # does not exist yet
-    "ddmrc.sphinxext",     # moved from book/_ext/ddmrc_book.py in another session, not committed yet
-}
+PENDING = set()
 
 # Docstrings that cannot change without a cost: ddmrc.plants.fammdd.MODEL_VERSION hashes the source of
 # these objects, docstrings included (inspect.getsource), and keys the cache of the robot experiments
