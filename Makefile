@@ -38,10 +38,10 @@ NB_CELL_TIMEOUT := 1800
 BOOK_TOC   ?= book/_toc.yml
 BOOK_FLAGS := --path-output . --config book/_config.yml --toc $(BOOK_TOC) -W --keep-going --all
 
-.PHONY: help venv book book-check test unit nbval lint doctest clean distclean
+.PHONY: help venv book book-check test unit nbval lint doctest benchmarks clean distclean
 
 help:
-	@echo "make venv | book | book-check | browser | test | unit | nbval | lint | doctest | clean | distclean"
+	@echo "make venv | book | book-check | browser | test | unit | nbval | lint | doctest | benchmarks | clean | distclean"
 
 venv: $(STAMP)
 
@@ -102,6 +102,11 @@ browser: venv
 
 lint: venv
 	$(BIN)/ruff check .
+
+# The book's Performance page: benchmarks/run_all.py measures every comparison in one run (about 40
+# minutes, on a quiet machine) and regenerates book/performance_results.md and its figures.
+benchmarks: venv
+	$(BIN)/python benchmarks/run_all.py
 
 # Run the Examples sections of the docstrings (not part of `make test`).
 doctest: venv
