@@ -49,9 +49,6 @@ API page (``book/api.md``)
     descriptions), and that every directive, ``:members:`` and ``:exclude-members:`` entry names
     something that exists.
 
-PENDING lists modules whose docstrings other sessions are editing: their failures are expected
-(``xfail``, not strict) until the integrator removes them from the set.  FROZEN lists docstrings that
-are part of a cache key (see the comment there); their problems are reported by an ``xfail`` test.
 """
 
 import ast
@@ -69,26 +66,6 @@ from numpydoc.docscrape import NumpyDocString
 import ddmrc
 
 API_PAGE = Path(__file__).resolve().parents[1] / "book" / "api.md"
-
-# Modules whose docstrings are being edited in other sessions (issue 9). Remove a module from this
-# set once its docstrings pass; an XPASS in the test report says that it is time.
-PENDING = set()
-
-# Docstrings that cannot change without a cost: ddmrc.plants.fammdd.MODEL_VERSION hashes the source of
-# these objects, docstrings included (inspect.getsource), and keys the cache of the robot experiments
-# with it, so editing their text would invalidate hours of cached PyBullet runs.  Their problems are
-# reported by test_frozen_docstring (xfail, not strict) instead of failing test_docstring.  Once the
-# hash ignores docstrings (e.g. hash the ast with docstrings removed), fix these and empty the set.
-FROZEN = {
-    "ddmrc.plants.fammdd.FammddParameters",
-    "ddmrc.plants.fammdd.FammddParameters.linkage_inertia",
-    "ddmrc.plants.fammdd.FammddParameters.state_space",
-    "ddmrc.plants.fammdd.FammddParameters.modes",
-    "ddmrc.plants.fammdd.FammddRobot.reset",
-    "ddmrc.plants.fammdd.FammddRobot.step",
-    "ddmrc.plants.fammdd.ltilde_controller",
-    "ddmrc.plants.fammdd.reference_frequency",
-}
 
 MODULE_NAMES = ["ddmrc"] + sorted(m.name for m in pkgutil.walk_packages(ddmrc.__path__, "ddmrc."))
 MODULES = {name: importlib.import_module(name) for name in MODULE_NAMES}
@@ -170,13 +147,8 @@ def _public_objects():
 PUBLIC = _public_objects()
 
 
-def _mark(home):
-    return [pytest.mark.xfail(reason=f"PENDING: {home} is being edited in another session", strict=False)] \
-        if home in PENDING else []
-
-
 def _params(items):
-    return [pytest.param(key, *value, id=key, marks=_mark(value[2])) for key, value in sorted(items.items())]
+    return [pytest.param(key, *value, id=key) for key, value in sorted(items.items())]
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -344,21 +316,9 @@ def problems_of(key, kind, obj, home):
     return [] if ("", name) in _attr_docs(home) else [f"{key}: no '#:' doc comment above the assignment"]
 
 
-def _frozen(problem):
-    return problem.split(": ", 1)[0] in FROZEN
-
-
 @pytest.mark.parametrize(("key", "kind", "obj", "home"), _params(PUBLIC))
 def test_docstring(key, kind, obj, home):
-    problems = [p for p in problems_of(key, kind, obj, home) if not _frozen(p)]
-    assert not problems, "\n".join(problems)
-
-
-@pytest.mark.parametrize("where", [pytest.param(w, marks=pytest.mark.xfail(
-    reason="FROZEN: the docstring is part of the fammdd cache key", strict=False)) for w in sorted(FROZEN)])
-def test_frozen_docstring(where):
-    owner = next(k for k in sorted(PUBLIC, key=len, reverse=True) if where == k or where.startswith(k + "."))
-    problems = [p for p in problems_of(owner, *PUBLIC[owner]) if p.split(": ", 1)[0] == where]
+    problems = problems_of(key, kind, obj, home)
     assert not problems, "\n".join(problems)
 
 

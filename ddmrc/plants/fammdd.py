@@ -151,6 +151,12 @@ class FammddParameters:
         PyBullet steps per sample.
     solver_iterations : int
         PyBullet constraint-solver iterations per step (the closing constraint and the friction).
+
+    Notes
+    -----
+    T §2.5 and P describe the robot (double SCARA, direct drive, the change of variables of T
+    Fig 2.7, Ts = 1 ms) but give no physical parameters; these are chosen so that the model has
+    T Fig 2.9's features (double integrator, first anti-resonance/resonance near 150 rad/s).
     """
 
     upper_arm_length: float = 0.25
@@ -216,6 +222,16 @@ class FammddParameters:
         The five-bar's mass matrix in the absolute upper-arm angles is ``[[A, B], [B, A]]`` at every
         symmetric pose; ``J_L = 2(A + B)`` multiplies the common rotation and ``J_D = 2(A - B)`` the
         difference.  Computed from the kinematics (independently of PyBullet).
+
+        Parameters
+        ----------
+        ltilde : float, optional
+            The pose ``l~`` (rad); default :attr:`nominal_ltilde`.
+
+        Returns
+        -------
+        tuple of float
+            ``(J_L, J_D)`` in kg m^2.
         """
         lt = self.nominal_ltilde if ltilde is None else float(ltilde)
         Mq = _linkage_mass_matrix(self, lt)
@@ -226,7 +242,19 @@ class FammddParameters:
 
         ``channel="alpha"``: the common motion, states ``[theta_f, alpha, h_c, d/dt ...]`` (frame angle,
         ``alpha``, mean hub twist), input ``u_k1``, output ``alpha``.  ``channel="ltilde"``: the differential
-        motion, states ``[l~, h_d, d/dt ...]``, input ``u_k2``, output ``l~``.  Returns ``(A, B, C)``.
+        motion, states ``[l~, h_d, d/dt ...]``, input ``u_k2``, output ``l~``.
+
+        Parameters
+        ----------
+        ltilde : float, optional
+            The pose ``l~`` (rad); default :attr:`nominal_ltilde`.
+        channel : {"alpha", "ltilde"}
+            Which loop (T Fig 2.7).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(A, B, C)`` of ``dx/dt = A x + B u``, ``y = C x``.
         """
         JL, JD = self.linkage_inertia(ltilde)
         ch = self.hub_damping
@@ -256,6 +284,18 @@ class FammddParameters:
 
         Resonances are the natural frequencies of the flexible modes, anti-resonances those of the
         transmission zeros (the system with the measured axis held fixed).
+
+        Parameters
+        ----------
+        ltilde : float, optional
+            The pose ``l~`` (rad); default :attr:`nominal_ltilde`.
+        channel : {"alpha", "ltilde"}
+            Which loop: ``u_k1 -> alpha`` or ``u_k2 -> l~`` (T Fig 2.7).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(resonances, anti_resonances)`` in rad/s, ascending.
         """
         A, B, C = self.state_space(ltilde, channel)
         n = A.shape[0] // 2
@@ -415,6 +455,21 @@ def ltilde_controller(params=None):
 
     ``K_l~(s) = kp + kd s / (1 + s/w_f)`` with the gains of :class:`FammddParameters`: on the differential
     inertia this crosses over near 40 rad/s with ~50 degrees of phase margin.
+
+    Parameters
+    ----------
+    params : FammddParameters, optional
+        Default: the nominal parameters.
+
+    Returns
+    -------
+    control.TransferFunction
+        ``K_l~`` in discrete time (Tustin at ``Ts``).
+
+    Notes
+    -----
+    The loop on ``l~`` of T Fig 2.7 / 2.8 is closed by a fixed controller during every experiment
+    of T §2.5; only ``alpha`` is tuned.  T does not give ``K_l~``; ours is a plausible stand-in.
     """
     P = FammddParameters() if params is None else params
     wf = P.ltilde_lowpass
@@ -602,7 +657,17 @@ class FammddRobot:
     def reset(self, seed=None, alpha0=0.0):
         """Robot at rest at ``alpha = alpha0``, ``l~`` at its set point; new encoder-noise stream.
 
-        Returns the first measurement ``alpha(0)``.
+        Parameters
+        ----------
+        seed : int, SeedSequence or Generator, optional
+            Seed of the encoder-noise stream.
+        alpha0 : float
+            Initial angle ``alpha`` (rad).
+
+        Returns
+        -------
+        float
+            The first measurement ``alpha(0)`` (rad).
         """
         self._build(float(alpha0))
         self._rng = _rng(seed)
@@ -643,7 +708,18 @@ class FammddRobot:
         return alpha
 
     def step(self, u):
-        """Apply ``u_k1 = u`` for one sample (zero-order hold); return the measured ``alpha(t+1)`` (rad)."""
+        """Apply ``u_k1 = u`` for one sample (zero-order hold); return the measured ``alpha(t+1)`` (rad).
+
+        Parameters
+        ----------
+        u : float
+            Controller output ``u_k1`` (saturated at ``u_max``).
+
+        Returns
+        -------
+        float
+            The measured ``alpha(t+1)`` (rad): encoder quantisation and noise included.
+        """
         import pybullet as pb
 
         u = float(u)
@@ -1018,6 +1094,27 @@ def reference_frequency(periods, Np=4095, Ts=1e-3, target=0.25):
     between (T).  ``m`` is the coprime integer closest to ``target * periods * Np * Ts``; for 150 periods
     of 4095 samples at 1 ms, ``m = 151`` and ``f = 0.2458`` Hz.  Period averaging then removes the
     sinusoid and its harmonics exactly from the data the designs use.
+
+    Parameters
+    ----------
+    periods : int
+        Number of PRBS periods in the record.
+    Np : int
+        PRBS period (samples).
+    Ts : float
+        Sampling time (s).
+    target : float
+        Wanted frequency (Hz); T's is about 0.25 Hz.
+
+    Returns
+    -------
+    float
+        The frequency ``m / (periods * Np * Ts)`` in Hz.
+
+    Notes
+    -----
+    T §2.5: the reference ``alpha_d`` is a sinusoid of about 0.25 Hz and 0.6 rad whose frequency lies
+    between the lines excited by the PRBS (T Fig 2.9).
     """
     periods = int(periods)
     if periods < 2:
@@ -1439,15 +1536,26 @@ def _tracking(params, ltilde, spec, seconds, ref_amplitude, periods, amplitude, 
 
 
 def _dynamics_hash():
-    """Hash of the source of everything that determines a simulated run (not of the pictures or the docs)."""
+    """Hash of the code of everything that determines a simulated run (not of the pictures or the docs)."""
     import hashlib
     import inspect
     parts = (FammddParameters, _five_bar, _tustin, ltilde_controller, FammddRobot.__init__, FammddRobot._build,
              FammddRobot.reset, FammddRobot._encoder, FammddRobot._measure, FammddRobot.step, _Controller,
              _controller_spec, _run, _signals, _simulate, reference_frequency, _check, _tracking)
+    import ast
+    import textwrap
+
     h = hashlib.sha1()
     for obj in parts:
-        h.update(inspect.getsource(obj).encode())
+        # the code without its docstrings: editing documentation keeps the cached experiments
+        tree = ast.parse(textwrap.dedent(inspect.getsource(obj)))
+        for node in ast.walk(tree):
+            body = getattr(node, "body", None)
+            if (isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and body
+                    and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                    and isinstance(body[0].value.value, str)):
+                node.body = body[1:] or [ast.Pass()]
+        h.update(ast.dump(tree, include_attributes=False).encode())
     return h.hexdigest()[:16]
 
 
