@@ -127,12 +127,13 @@ class ReproductionStatus(Directive):
         for i in items:
             counts[_item_status(by_item.get(i["item"], []))] += 1
         n_rec = sum(len(v) for v in by_item.values())
+        n_match = sum(r["matches"] for v in by_item.values() for r in v)
         out = []
         summary = nodes.paragraph()
         summary += nodes.strong("", f"{len(items)} items")
         summary += nodes.Text(f" in REPRODUCTION.md: {counts['matches']} match, {counts['differs']} differ in at least "
-                              f"one quantity, {counts['missing']} not yet reproduced ({n_rec} recorded quantities "
-                              f"from {len(sessions)} notebooks).")
+                              f"one quantity, {counts['missing']} not yet reproduced; {n_match} of {n_rec} recorded "
+                              f"quantities from {len(sessions)} notebooks match.")
         out.append(summary)
         if sessions:
             times = sorted(s.get("started", "") for s in sessions)
@@ -154,6 +155,9 @@ class ReproductionStatus(Directive):
                 st = _item_status(recs)
                 head = [nodes.paragraph("", "", nodes.strong("", it["item"])),
                         nodes.paragraph("", STATUS_TEXT[st], classes=[f"ddmrc-{st}"])]
+                if recs:
+                    head.append(nodes.paragraph("", f"{sum(r['matches'] for r in recs)} of {len(recs)} "
+                                                    "quantities match"))
                 if not recs:
                     rows.append([head, f"{it['source']}: {it['target']}", "–", "–", STATUS_TEXT["missing"], "–"])
                     continue
