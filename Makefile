@@ -2,9 +2,13 @@
 #
 #   make venv    create .venv (python3.11) and install environment.txt + ddmrc (editable)
 #   make book    execute every notebook and build the book into _build/html (warnings are errors)
-#   make test    unit tests (tests/), nbval on every notebook (notebooks/*.ipynb), the full book
-#                build (executes every notebook again, warnings are errors; writes the reproduction
-#                records the generated status page shows) and the browser check of the built book
+#   make test    unit tests (tests/), nbval on every notebook (notebooks/*.ipynb, each executed once,
+#                both cores), the book built from that nbval run (warnings are errors; the reproduction
+#                records the generated status page shows are those of the run) and the browser check
+#   make nbval   nbval on every notebook, in parallel; keeps the executed notebooks in _build/executed
+#   make portability  nbval again under a second floating-point configuration (another BLAS kernel and
+#                thread count, numpy and libm without AVX2/AVX-512/FMA) with cold simulation caches: the
+#                checked outputs must not change (run it before you submit; CI runs it after make test)
 #   make book-check  a -W build of the book without executing notebooks (fast check of the prose)
 #   make clean   remove build and test artefacts (keeps .venv and the simulation caches;
 #                `make distclean` removes those too)
@@ -34,14 +38,29 @@ NB_ENV := env -u MPLBACKEND
 
 # Notebook cells may run Monte Carlo studies: allow 30 min per cell (the book uses the same limit).
 NB_CELL_TIMEOUT := 1800
+# nbval workers (pytest-xdist): one per core. Each notebook runs on one worker with its own kernel;
+# notebooks/conftest.py keeps the notebooks that share a simulation cache on one worker and starts
+# the longest first. One BLAS thread per kernel: two notebooks already keep both cores busy.
+NB_JOBS ?= auto
+NB_PARALLEL := -n $(NB_JOBS) --dist loadgroup --no-loadscope-reorder
+NB_FLAGS := --nbval-lax --nbval-current-env --nbval-cell-timeout=$(NB_CELL_TIMEOUT) -p no:cacheprovider
+NB_EXECUTED := _build/executed
+# The second floating-point configuration of `make portability`: OpenBLAS's generic (Prescott) kernels
+# instead of the machine's (SkylakeX or Haswell), two BLAS threads instead of one, numpy's loops without
+# its AVX2/AVX-512 dispatch (X86_V3, X86_V4 and up), glibc's libm without its FMA/AVX2 variants.
+FP2_ENV := OPENBLAS_CORETYPE=Prescott OPENBLAS_NUM_THREADS=2 \
+    NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR" GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F
+FP2_DIR := _build/portability
 
 BOOK_TOC   ?= book/_toc.yml
 BOOK_FLAGS := --path-output . --config book/_config.yml --toc $(BOOK_TOC) -W --keep-going --all
+# The notebooks the book shows (toc entries under notebooks/), for the execution cache of make test.
+TOC_NOTEBOOKS = $(patsubst %,%.ipynb,$(shell sed -n 's/^ *- file: \(notebooks\/[^ ]*\)$$/\1/p' $(BOOK_TOC)))
 
-.PHONY: help venv book book-check test unit nbval lint doctest benchmarks clean distclean
+.PHONY: help venv book book-check book-nbval test unit nbval portability lint doctest benchmarks clean distclean
 
 help:
-	@echo "make venv | book | book-check | browser | test | unit | nbval | lint | doctest | benchmarks | clean | distclean"
+	@echo "make venv | book | book-check | browser | test | unit | nbval | portability | lint | doctest | benchmarks | clean | distclean"
 
 venv: $(STAMP)
 
@@ -60,29 +79,54 @@ $(STAMP): environment.txt pyproject.toml
 book: venv
 	$(NB_ENV) $(BIN)/jupyter-book build . $(BOOK_FLAGS)
 
+# The book from the notebooks nbval just ran (make nbval saved them in _build/executed, with the
+# records and figures the generated pages show in _build/reproduction): tools/nbcache.py puts them
+# into a jupyter-cache, and the book is built with execute_notebooks: cache, so no notebook executes
+# a second time (a notebook missing from the cache would be executed by the build; nbcache.py fails
+# then). Used by make test; `make book` alone executes everything.
+book-nbval: venv
+	@mkdir -p _build/test
+	rm -rf _build/.jupyter_cache
+	$(BIN)/python tools/nbcache.py $(NB_EXECUTED) _build/.jupyter_cache $(TOC_NOTEBOOKS)
+	sed 's|execute_notebooks: force|execute_notebooks: cache\n  cache: $(CURDIR)/_build/.jupyter_cache|' \
+	    book/_config.yml > _build/test/_config.yml
+	grep -q 'execute_notebooks: cache' _build/test/_config.yml
+	$(NB_ENV) $(BIN)/jupyter-book build . --path-output . --config _build/test/_config.yml \
+	    --toc $(BOOK_TOC) -W --keep-going --all
+
 # Unit tests, notebooks, the book and the browser check always all run; `make test` fails if any
-# fails. nbval checks the notebooks' numbers; the book build executes them again (figures are made
-# at build time, and the generated pages need records from this run) and the browser check opens
-# every page of that build in headless Chromium.
+# fails. Each notebook executes once: nbval checks its numbers, and the book renders that run.
 test: venv
 	@status=0; \
 	$(MAKE) --no-print-directory unit || status=1; \
 	$(MAKE) --no-print-directory nbval || status=1; \
-	{ $(MAKE) --no-print-directory book && $(MAKE) --no-print-directory browser; } || status=1; \
+	{ $(MAKE) --no-print-directory book-nbval && $(MAKE) --no-print-directory browser; } || status=1; \
 	if [ $$status -ne 0 ]; then echo "make test: FAILED (see above)"; fi; \
 	exit $$status
 
 # Hypothesis runs derandomised (profile "ci", tests/conftest.py): the same examples on every run, so
 # CI is reproducible; `HYPOTHESIS_PROFILE=thorough make unit` explores more.
 unit: venv
-	HYPOTHESIS_PROFILE=$${HYPOTHESIS_PROFILE:-ci} $(BIN)/pytest tests
+	HYPOTHESIS_PROFILE=$${HYPOTHESIS_PROFILE:-ci} $(BIN)/pytest -n $(NB_JOBS) tests
 
 # --nbval-lax: every cell must run without error; outputs are compared only for cells marked
-# "# NBVAL_CHECK_OUTPUT". --nbval-current-env: run the kernel with this venv's python whatever
-# kernelspec the notebook names.
+# "# NBVAL_CHECK_OUTPUT" (what they may print: README, "Checked outputs"). --nbval-current-env: run
+# the kernel with this venv's python whatever kernelspec the notebook names. Every notebook is saved
+# with this run's outputs to _build/executed (notebooks/conftest.py); `make nbval NB_JOBS=1` runs
+# them one after the other.
 nbval: venv
-	$(NB_ENV) $(BIN)/pytest --nbval-lax --nbval-current-env \
-	    --nbval-cell-timeout=$(NB_CELL_TIMEOUT) notebooks
+	rm -rf $(NB_EXECUTED)
+	$(NB_ENV) OPENBLAS_NUM_THREADS=1 $(BIN)/pytest $(NB_PARALLEL) $(NB_FLAGS) --save-executed $(NB_EXECUTED) notebooks
+
+# Machine-dependence made visible on one machine: every notebook again, under FP2_ENV, with cold
+# simulation caches (DDMRC_CACHE_DIR) and its own records (DDMRC_REPORT_DIR); nbval requires the same
+# checked outputs. tools/portability.py then lists every recorded quantity whose value moved between
+# the two runs and how close its printed digits came to changing.
+portability: venv
+	rm -rf $(FP2_DIR)
+	$(NB_ENV) $(FP2_ENV) DDMRC_CACHE_DIR=$(CURDIR)/$(FP2_DIR)/cache DDMRC_REPORT_DIR=$(CURDIR)/$(FP2_DIR)/reproduction \
+	    $(BIN)/pytest $(NB_PARALLEL) $(NB_FLAGS) --save-executed $(FP2_DIR)/executed notebooks
+	$(BIN)/python tools/portability.py _build/reproduction $(FP2_DIR)/reproduction
 
 # The book's prose, API page and notebook sources built with -W but without executing the
 # notebooks (nbval executes them): catches docstring and markup warnings in CI in seconds.

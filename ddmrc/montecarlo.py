@@ -7,14 +7,16 @@ unchanged); a tqdm bar shows progress.  :func:`memory` gives a joblib cache for 
 simulations.
 """
 
+import os
 from contextlib import nullcontext
+from pathlib import Path
 
 import numpy as np
 from joblib import Memory, Parallel, delayed, parallel_config
 
 from .exceptions import InputError
 
-__all__ = ["run", "child_seed", "memory", "binomial_interval"]
+__all__ = ["run", "child_seed", "memory", "cache_dir", "binomial_interval"]
 
 
 def child_seed(seed, i, n_runs=None):
@@ -134,6 +136,48 @@ def _collect(it, n_runs, progress, desc):
 
         it = tqdm(it, total=int(n_runs), desc=desc, leave=True, mininterval=5.0)
     return list(it)
+
+
+def cache_dir(name=None, start=None):
+    """The folder of the simulation caches: ``$DDMRC_CACHE_DIR``, else ``.ddmrc_cache`` in the repository root.
+
+    The repository root is the first folder, from ``start`` upwards, with ``pyproject.toml`` and a
+    ``ddmrc`` package; outside a checkout the cache is ``./.ddmrc_cache``.  ``make portability``
+    sets ``DDMRC_CACHE_DIR`` so that its second run of the notebooks simulates everything again
+    instead of reading the first run's results.
+
+    Parameters
+    ----------
+    name : str, optional
+        A subfolder (e.g. ``"fammdd"``, one per notebook or plant).
+    start : str or path-like, optional
+        Where to start looking upwards (default: the current working directory).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Notes
+    -----
+    Not in T: where the expensive simulations (the PyBullet experiments) are kept between runs.
+    ``make distclean`` removes the caches of the repository.
+
+    Examples
+    --------
+    >>> cache_dir("fammdd").name
+    'fammdd'
+    """
+    env = os.environ.get("DDMRC_CACHE_DIR")
+    if env:
+        root = Path(env)
+    else:
+        here = Path.cwd() if start is None else Path(start)
+        root = here / ".ddmrc_cache"
+        for d in (here, *here.resolve().parents):
+            if (d / "pyproject.toml").exists() and (d / "ddmrc").is_dir():
+                root = d / ".ddmrc_cache"
+                break
+    return root / name if name else root
 
 
 def memory(location=".ddmrc_cache", verbose=0):

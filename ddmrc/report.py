@@ -36,7 +36,7 @@ import math
 import os
 import re
 import tempfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -105,7 +105,7 @@ class Tolerance:
     high: float | None = None
 
     def describe(self, unit=""):
-        """A short human-readable form of the tolerance (as on the status page).
+        """A short human-readable form of the tolerance (as on the status page), values at 2 significant digits.
 
         Parameters
         ----------
@@ -118,11 +118,11 @@ class Tolerance:
         """
         u = f" {unit}" if unit else ""
         if self.kind == "abs":
-            return f"± {_fmt(self.value)}{u}"
+            return f"± {_fmt(self.value, 2)}{u}"
         if self.kind == "rel":
-            return f"± {100 * self.value:g} %"
+            return f"± {_fmt(100 * self.value, 2)} %"
         if self.kind == "se":
-            return f"± {self.k:g} se (se = {_fmt(self.value)}{u})"
+            return f"± {self.k:g} se (se = {_fmt(self.value, 2)}{u})"
         if self.kind == "counts":
             nt = self.n_thesis or self.n
             return f"two counts of {self.n} and {nt} runs, Fisher exact p ≥ {self.level:g}"
@@ -270,10 +270,14 @@ class Record:
         Fisher's exact test (counts).
     detail : str
         How the comparison came out (difference, interval, ...).
+    digits : int, optional
+        Significant digits of ``ours`` in the one-line form (see :func:`record`).
 
     Notes
     -----
-    Not in T: book infrastructure. One row of the generated status page.
+    Not in T: book infrastructure. One row of the generated status page.  ``str(record)`` (and the
+    record as the value of a notebook cell) is one line that shows ``ours`` only at the precision its
+    tolerance supports (:meth:`shown`), so that the line is the same on every machine.
     """
 
     item: str
@@ -290,6 +294,7 @@ class Record:
     section: str | None = None
     p_value: float | None = None
     detail: str = ""
+    digits: int | None = None
 
     @property
     def status(self):
@@ -309,10 +314,69 @@ class Record:
         d["status"] = self.status
         return d
 
+    @classmethod
+    def from_dict(cls, d):
+        """The record back from :meth:`to_dict` (e.g. from a session file of :func:`load_records`).
+
+        Parameters
+        ----------
+        d : dict
+
+        Returns
+        -------
+        Record
+        """
+        names = {f.name for f in fields(cls)}
+        kw = {k: v for k, v in d.items() if k in names}
+        kw["tolerance"] = Tolerance(**d["tolerance"])
+        return cls(**kw)
+
+    def shown(self):
+        """``ours`` as the one-line form prints it: at the resolution of the tolerance.
+
+        * an absolute tolerance ``t`` (a relative one: ``t = r |thesis|``): rounded to the decade of
+          ``2 t``, the resolution of the comparison (``t = 0.005`` prints two decimals); a value that
+          rounds to zero prints as a bound (``below 5e-11``), never as machine-precision digits;
+        * a standard error ``s``: rounded to the decade of ``s`` (a Monte Carlo mean at the digits its
+          standard error allows);
+        * counts, integers, yes/no and text: exactly; an interval: 3 significant digits;
+        * never more than 4 significant digits; ``digits=`` of :func:`record` overrides all this.
+
+        Returns
+        -------
+        str
+        """
+        return _shown(self.ours, self.tolerance, self.thesis, self.digits)
+
+    def resolution(self):
+        """The rounding step of :meth:`shown` for each number of ``ours`` (``None`` where it is not a number).
+
+        ``make portability`` (``tools/portability.py``) compares it with how much ``ours`` moves on
+        another floating-point configuration: a quantity that moves by more than a small fraction of
+        its resolution will, on some machine, print another digit.
+
+        Returns
+        -------
+        float, list or None
+        """
+        def one(v):
+            if v is None or isinstance(v, (bool, str)) or not math.isfinite(float(v)) or isinstance(v, int):
+                return None
+            return _step(v, self.tolerance, self.thesis, self.digits)
+
+        if isinstance(self.ours, (list, tuple)):
+            return [one(v) for v in np.asarray(self.ours).ravel().tolist()]
+        return one(self.ours)
+
     def __str__(self):
         u = f" {self.unit}" if self.unit else ""
-        return (f"{self.item} | {self.quantity}: ours {_fmt(self.ours)}{u}, {self.source} {_fmt(self.thesis)}{u} "
+        return (f"{self.item} | {self.quantity}: ours {self.shown()}{u}, {self.source} {_fmt(self.thesis)}{u} "
                 f"({self.tolerance.describe(self.unit)}) -> {self.status}")
+
+    def _repr_pretty_(self, p, cycle):
+        # a record as the value of a notebook cell shows its one-line form (not the dataclass fields, whose
+        # full-precision floats another machine would not reproduce)
+        p.text(str(self))
 
 
 def _compare(ours, thesis, tol):
@@ -385,7 +449,7 @@ def _jsonable(x):
     return x
 
 
-def _fmt(x):
+def _fmt(x, sig=4):
     if x is None:
         return "–"
     if isinstance(x, (bool, np.bool_)):
@@ -393,13 +457,71 @@ def _fmt(x):
     if isinstance(x, str):
         return x
     if isinstance(x, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_fmt(v) for v in np.asarray(x).ravel().tolist()) + "]"
+        return "[" + ", ".join(_fmt(v, sig) for v in np.asarray(x).ravel().tolist()) + "]"
     if isinstance(x, (int, np.integer)):
         return str(int(x))
     x = float(x)
     if x == 0 or not math.isfinite(x):
         return str(x)
-    return f"{x:.4g}"
+    return f"{x:.{sig}g}"
+
+
+def _decade(x):
+    return 10.0 ** math.floor(math.log10(x))
+
+
+def _step(x, tol, thesis=None, digits=None):
+    """The power of ten ``ours`` is rounded to in its printed form (see :meth:`Record.shown`)."""
+    x = float(x)
+    mag = _decade(abs(x)) if x != 0 else None
+    if digits is not None:
+        return None if mag is None else mag / 10.0 ** (digits - 1)
+    step = None
+    if tol.kind == "abs" and tol.value > 0:
+        step = 2 * tol.value
+    elif tol.kind == "rel" and tol.value > 0 and thesis is not None:
+        b = np.abs(np.asarray(thesis, dtype=float))
+        if b.size and np.all(np.isfinite(b)) and b.min() > 0:
+            step = 2 * tol.value * float(b.min())
+    elif tol.kind == "se" and tol.value > 0:
+        step = tol.value
+    if step is not None:
+        q = _decade(step)
+        return q if mag is None else max(q, mag / 1000)            # never more than 4 significant digits
+    if mag is None:
+        return None
+    if tol.kind == "interval":
+        # 3 significant digits, or as many as show on which side of the nearest finite bound ours lies
+        gaps = [abs(x - b) for b in (tol.low, tol.high) if b is not None and math.isfinite(b) and b != x]
+        q = min([mag / 100] + [_decade(g) for g in gaps])
+        return max(q, mag / 1000)
+    return mag / 1000
+
+
+def _at(x, q):
+    """``x`` rounded to a multiple of the power of ten ``q``."""
+    if x == 0:
+        return "0"
+    if abs(x) < q / 2:
+        return f"below {q / 2:g}"
+    v = round(x / q) * q
+    if abs(v) < 1e-3 or abs(v) >= 1e5:                         # scientific, with the digits down to q
+        sig = max(1, math.floor(math.log10(abs(v))) - round(math.log10(q)) + 1)
+        return f"{v:.{sig - 1}e}"
+    return f"{v:.{max(0, -round(math.log10(q)))}f}"
+
+
+def _shown(x, tol, thesis=None, digits=None):
+    """The printed form of ``ours`` (see :meth:`Record.shown`)."""
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_shown(v, tol, thesis, digits) for v in np.asarray(x).ravel().tolist()) + "]"
+    if x is None or isinstance(x, (bool, np.bool_, str, int, np.integer)):
+        return _fmt(x)
+    x = float(x)
+    if not math.isfinite(x):
+        return str(x)
+    q = _step(x, tol, thesis, digits)
+    return "0" if q is None else _at(x, q)
 
 
 # --------------------------------------------------------------------------------------------
@@ -509,7 +631,7 @@ def session():
 
 
 def record(item, ours, thesis, tolerance=None, unit="", *, quantity=None, source=None, expect="match", why=None,
-           section=None):
+           section=None, digits=None):
     """Compare ours with the published value, assert the expected outcome, and record it.
 
     Parameters
@@ -536,6 +658,12 @@ def record(item, ours, thesis, tolerance=None, unit="", *, quantity=None, source
         One sentence: why ours differs (shown on the status page).
     section : str, optional
         MyST label of the notebook section that discusses the quantity.
+    digits : int, optional
+        Significant digits of ``ours`` in the record's one-line form (``str(record)``, what a notebook
+        prints), for a quantity that another machine reproduces less precisely than the tolerance
+        resolves (e.g. a closed-loop simulation with encoder quantisation).  By default the line shows
+        ``ours`` at the resolution of the tolerance (:meth:`Record.shown`).  The status page always
+        shows 4 significant digits.
 
     Returns
     -------
@@ -564,12 +692,14 @@ def record(item, ours, thesis, tolerance=None, unit="", *, quantity=None, source
         source = item.split()[0] if item.split()[0] in ("P", "B") else "T"
     if source not in _SOURCES:
         raise InputError(f"`source` must be one of {_SOURCES}, got {source!r}.")
+    if digits is not None and (isinstance(digits, bool) or int(digits) != digits or not 1 <= digits <= 17):
+        raise InputError(f"`digits` must be a whole number of significant digits from 1 to 17, got {digits!r}.")
     _check_item(item)
     tol = _as_tolerance(tolerance)
     ok, p, detail = _compare(ours, thesis, tol)
     rec = Record(item=item, quantity=quantity or item, ours=_jsonable(ours), thesis=_jsonable(thesis), tolerance=tol,
                  unit=unit, source=source, matches=ok, expect=expect, why=why, notebook=_SESSION.notebook,
-                 section=section, p_value=p, detail=detail)
+                 section=section, p_value=p, detail=detail, digits=None if digits is None else int(digits))
     _SESSION.records.append(rec)
     _SESSION.save()
     if (expect == "match") != ok:

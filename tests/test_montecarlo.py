@@ -125,3 +125,17 @@ def test_local_two_worker_dask_cluster_gives_identical_results():
         workers = len(client.scheduler_info()["workers"])
     assert workers == 2
     assert ref == loky == via_client == via_name
+
+
+def test_cache_dir_is_in_the_repository_root_or_where_the_environment_says(monkeypatch, tmp_path):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.delenv("DDMRC_CACHE_DIR", raising=False)
+    assert montecarlo.cache_dir("fammdd", start=root / "notebooks") == root / ".ddmrc_cache" / "fammdd"
+    assert montecarlo.cache_dir(start=tmp_path) == tmp_path / ".ddmrc_cache"        # outside a checkout
+    monkeypatch.setenv("DDMRC_CACHE_DIR", str(tmp_path / "other"))
+    assert montecarlo.cache_dir("ch03_torsional") == tmp_path / "other" / "ch03_torsional"
+    from ddmrc.plants import fammdd
+
+    assert fammdd.cache_location() == str(tmp_path / "other" / "fammdd")

@@ -147,3 +147,67 @@ def test_notebooks_record_only_known_items_and_start_their_own_session():
         assert used <= known, f"{nb.name}: unknown items {sorted(used - known)}"
         if "report.record" in src or "report.figure" in src:
             assert f'report.start("{nb.stem}")' in src or f"report.start('{nb.stem}')" in src, nb.name
+
+
+# --------------------------------------------------------------------------------------------
+# the one-line form: ours at the precision its tolerance supports (any machine prints the same line)
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("ours, tol, shown", [
+    (132.84659, 0.05, "132.8"),                     # T's 93.9: one decimal
+    (0.2458, 0.005, "0.25"),                        # the resolution of the comparison, not 4 digits
+    (1.4432899320127035e-15, 1e-10, "below 5e-11"),  # a residual at machine precision prints as a bound
+    (-3e-13, 1e-9, "below 5e-10"),
+    (0.0, 0.1, "0"),
+    (9.169e-05, 2.1e-08, "9.169e-05"),              # never more than 4 significant digits
+    (-18634.7, 0.5, "-18630"),
+])
+def test_shown_at_the_resolution_of_an_absolute_tolerance(ours, tol, shown):
+    rec = report.record("§3.6.1", ours, 93.9, tol, expect="match" if abs(ours - 93.9) <= tol else "differ",
+                        why="test")
+    assert rec.shown() == shown
+    assert f"ours {shown}," in str(rec)
+
+
+def test_shown_for_standard_errors_intervals_counts_and_claims():
+    assert report.record("§3.6.1", -2.599, -2.34, report.se(0.22)).shown() == "-2.6"      # se's decade
+    assert report.record("§3.6.1", 0.6008, 0.6, report.se(0.0100)).shown() == "0.60"
+    assert report.record("Fig 2.9", 125.8, 150, report.interval(125, 175)).shown() == "125.8"
+    # just outside the interval: enough digits to show on which side of the bound ours lies
+    rec = report.record("Fig 2.9", 1.003, 0, report.interval(0, 1), expect="differ", why="test")
+    assert rec.shown() == "1.003"
+    assert report.record("Fig 2.9", 1.6018, 0, report.interval(0, np.inf)).shown() == "1.60"
+    assert report.record("§4.5, Table 4.1", 98, 91, report.counts(100)).shown() == "98"
+    assert report.record("§3.6.1", True, True).shown() == "yes"
+    assert report.record("§3.6.1", [0.5339, 17.076], [0.5, 17.0], 0.05, expect="differ",
+                         why="test").shown() == "[0.5, 17.1]"
+
+
+def test_digits_override_and_its_validation():
+    rec = report.record("§3.6.1", 132.84659, 93.9, 0.05, expect="differ", why="test", digits=3)
+    assert rec.shown() == "133" and rec.resolution() == 1.0
+    for bad in (0, 2.5, True, 18):
+        with pytest.raises(InputError, match="`digits`"):
+            report.record("§3.6.1", 1.0, 1.0, 0.1, digits=bad)
+
+
+def test_tolerance_described_at_two_significant_digits():
+    assert report.Tolerance("abs", value=2.05e-8).describe() == "± 2.1e-08"
+    assert report.Tolerance("abs", value=1.5339).describe("rad/s") == "± 1.5 rad/s"
+    assert report.se(0.03172).describe() == "± 3 se (se = 0.032)"
+    assert report.rel(5e-4).describe() == "± 0.05 %"
+
+
+def test_record_as_a_cell_value_shows_its_line_not_its_fields():
+    from IPython.lib.pretty import pretty
+
+    rec = report.record("§2.4.4", 1.4432899320127035e-15, 0.0, 1e-10, quantity="residual")
+    assert pretty(rec) == str(rec) == "§2.4.4 | residual: ours below 5e-11, T 0.0 (± 1e-10) -> matches"
+    assert "1.44" not in pretty(rec)
+
+
+def test_record_from_dict_round_trip_and_resolution():
+    rec = report.record("§3.6.1", [0.1, 2.0, 3.0], [0, 0, 0], 0.05, expect="differ", why="test")
+    back = report.Record.from_dict(json.loads(json.dumps(rec.to_dict())))
+    assert back == rec and str(back) == str(rec)
+    assert rec.resolution() == [0.1, 0.1, 0.1]
+    assert report.record("§3.6.1", True, True).resolution() is None

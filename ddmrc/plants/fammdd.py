@@ -1159,9 +1159,11 @@ def reference_signal(n, periods, Np=4095, Ts=1e-3, amplitude=0.6, target=0.25):
 
 
 def cache_location(start=None):
-    """``.ddmrc_cache/fammdd`` in the repository root (the folder with ``pyproject.toml`` above ``start``).
+    """``.ddmrc_cache/fammdd`` in the repository root, or ``$DDMRC_CACHE_DIR/fammdd``.
 
-    Falls back to ``./.ddmrc_cache/fammdd`` outside a checkout.  ``make distclean`` removes it.
+    The folder :func:`ddmrc.montecarlo.cache_dir` gives, with the subfolder ``fammdd``: the repository
+    root is the folder with ``pyproject.toml`` above ``start``; outside a checkout,
+    ``./.ddmrc_cache/fammdd``.  ``make distclean`` removes it.
 
     Parameters
     ----------
@@ -1177,13 +1179,9 @@ def cache_location(start=None):
     -----
     Not in T: where :func:`tuning_experiment` keeps its runs.
     """
-    from pathlib import Path
+    from ..montecarlo import cache_dir
 
-    here = Path.cwd() if start is None else Path(start)
-    for d in (here, *here.resolve().parents):
-        if (d / "pyproject.toml").exists() and (d / "ddmrc").is_dir():
-            return str(d / ".ddmrc_cache" / "fammdd")
-    return str(here / ".ddmrc_cache" / "fammdd")
+    return str(cache_dir("fammdd", start))
 
 
 class _Controller:
