@@ -339,7 +339,8 @@ class Record:
           rounds to zero prints as a bound (``below 5e-11``), never as machine-precision digits;
         * a standard error ``s``: rounded to the decade of ``s`` (a Monte Carlo mean at the digits its
           standard error allows);
-        * counts, integers, yes/no and text: exactly; an interval: 3 significant digits;
+        * counts, integers, yes/no and text: exactly (a float compared exactly: 4 significant digits);
+          an interval: 3 significant digits, or as many as show on which side of its nearest bound ours lies;
         * never more than 4 significant digits; ``digits=`` of :func:`record` overrides all this.
 
         Returns
@@ -520,6 +521,8 @@ def _shown(x, tol, thesis=None, digits=None):
     x = float(x)
     if not math.isfinite(x):
         return str(x)
+    if digits is None and tol.kind in ("exact", "counts"):
+        return _fmt(x)                                         # a claim or a count: as it is, 4 significant digits
     q = _step(x, tol, thesis, digits)
     return "0" if q is None else _at(x, q)
 
