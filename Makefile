@@ -97,10 +97,13 @@ book-nbval: venv
 # Unit tests, notebooks, the book and the browser check always all run; `make test` fails if any
 # fails. Each notebook executes once: nbval checks its numbers, and the book renders that run.
 test: venv
-	@status=0; \
-	$(MAKE) --no-print-directory unit || status=1; \
-	$(MAKE) --no-print-directory nbval || status=1; \
-	{ $(MAKE) --no-print-directory book-nbval && $(MAKE) --no-print-directory browser; } || status=1; \
+	@status=0; t0=$$(date +%s); \
+	$(MAKE) --no-print-directory unit || status=1; t1=$$(date +%s); \
+	$(MAKE) --no-print-directory nbval || status=1; t2=$$(date +%s); \
+	if $(MAKE) --no-print-directory book-nbval; then t3=$$(date +%s); \
+	    $(MAKE) --no-print-directory browser || status=1; \
+	else status=1; t3=$$(date +%s); fi; t4=$$(date +%s); \
+	echo "make test: unit $$((t1 - t0)) s, nbval $$((t2 - t1)) s, book $$((t3 - t2)) s, browser $$((t4 - t3)) s"; \
 	if [ $$status -ne 0 ]; then echo "make test: FAILED (see above)"; fi; \
 	exit $$status
 
@@ -126,7 +129,7 @@ portability: venv
 	rm -rf $(FP2_DIR)
 	$(NB_ENV) $(FP2_ENV) DDMRC_CACHE_DIR=$(CURDIR)/$(FP2_DIR)/cache DDMRC_REPORT_DIR=$(CURDIR)/$(FP2_DIR)/reproduction \
 	    $(BIN)/pytest $(NB_PARALLEL) $(NB_FLAGS) --save-executed $(FP2_DIR)/executed notebooks
-	$(BIN)/python tools/portability.py _build/reproduction $(FP2_DIR)/reproduction
+	$(BIN)/python tools/portability.py _build/reproduction $(FP2_DIR)/reproduction --checked $(NB_EXECUTED)
 
 # The book's prose, API page and notebook sources built with -W but without executing the
 # notebooks (nbval executes them): catches docstring and markup warnings in CI in seconds.

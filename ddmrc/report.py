@@ -43,7 +43,7 @@ import numpy as np
 
 from .exceptions import InputError, InputTypeError
 
-__all__ = ["record", "figure", "start", "session", "counts", "se", "rel", "interval", "Tolerance", "Record",
+__all__ = ["record", "figure", "start", "session", "counts", "se", "rel", "interval", "at_se", "Tolerance", "Record",
            "ReproductionError", "load_records", "items", "parse_items", "ITEMS_FILE", "default_directory"]
 
 #: Where the book keeps its copy of the item list (relative to the repository root).
@@ -223,6 +223,34 @@ def interval(low, high):
     if not low <= high:
         raise InputError(f"`low` must not exceed `high`, got [{low!r}, {high!r}].")
     return Tolerance("interval", low=float(low), high=float(high))
+
+
+def at_se(value, se):
+    """``value`` printed at the digits its standard error allows: rounded to the decade of ``se``.
+
+    For the Monte Carlo statistics a notebook prints in a checked cell (README, "Checked outputs"):
+    ``at_se(0.6008, 0.0100)`` is ``"0.60"``, ``at_se(2.049e-4, 1.3e-5)`` is ``"2.0e-04"``.  A median's
+    standard error is about ``1.25 * IQR / 1.35 / sqrt(n)``.
+
+    Parameters
+    ----------
+    value : float or array_like
+    se : float
+        Its standard error (> 0; with ``se = 0`` the value prints at 4 significant digits).
+
+    Returns
+    -------
+    str
+
+    Notes
+    -----
+    Not in T: book infrastructure.  Never more than 4 significant digits; a value that rounds to zero
+    prints as a bound (``below 0.005``).
+    """
+    se = float(se)
+    if not math.isfinite(se) or se < 0:
+        raise InputError(f"`se` (a standard error) must be finite and >= 0, got {se!r}.")
+    return _shown(_jsonable(value), Tolerance("se", value=se))
 
 
 def _as_tolerance(tolerance):
@@ -521,8 +549,8 @@ def _shown(x, tol, thesis=None, digits=None):
     x = float(x)
     if not math.isfinite(x):
         return str(x)
-    if digits is None and tol.kind in ("exact", "counts"):
-        return _fmt(x)                                         # a claim or a count: as it is, 4 significant digits
+    if digits is None and (tol.kind in ("exact", "counts") or (tol.kind in ("abs", "rel", "se") and not tol.value)):
+        return _fmt(x)                                         # no resolution to round to: 4 significant digits
     q = _step(x, tol, thesis, digits)
     return "0" if q is None else _at(x, q)
 

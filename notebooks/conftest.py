@@ -25,12 +25,12 @@ import pytest
 
 # Notebooks that must run on the same worker, in this order (they share .ddmrc_cache/fammdd).
 GROUPS = {"fammdd": ["ch02_fammdd", "compare_ift_cbt", "paper_fammdd"]}
-# Approximate execution time with cold simulation caches, seconds (2 cores, both busy).  Only the order
-# of the groups depends on it; a notebook missing here is started after the listed ones.
+# Execution time with cold simulation caches, seconds, two notebooks at a time on 2 cores (make nbval,
+# 2026-12-18).  Only the order of the groups depends on it; a notebook missing here starts after the others.
 EXPECTED_SECONDS = {
-    "fammdd": 420, "ch03_delay": 150, "ch05_accuracy": 130, "ch04_stability_test": 120, "ch03_closed_loop": 60,
-    "ch03_flexible_transmission": 55, "ch02_identification": 45, "ch03_torsional": 40, "ch03_finite_data": 20,
-    "ift_bindi": 15, "own_data": 10,
+    "fammdd": 420, "ch05_accuracy": 165, "ch04_stability_test": 95, "ch03_closed_loop": 50,
+    "ch03_flexible_transmission": 45, "ch03_delay": 45, "ch02_identification": 40, "ch03_torsional": 40,
+    "ch03_finite_data": 20, "ift_bindi": 7, "own_data": 4,
 }
 _GROUP_OF = {nb: g for g, members in GROUPS.items() for nb in members}
 

@@ -8,9 +8,10 @@ caches them, keyed by the hash of their code cells (jupyter-cache's key, the one
 in ``execute_notebooks: cache`` mode).  The book build of ``make test`` then renders the outputs of
 the run that nbval checked instead of executing every notebook again.
 
-A notebook is not cached, and the script fails, when its executed copy is missing, older than the
-notebook, or has different code cells (the notebook was edited after the run): the book would
-otherwise show outputs of other code.
+A notebook is not cached, and the script fails, when its executed copy is missing or has different
+code cells (the notebook was edited after the run): the book would otherwise show outputs of other
+code.  (Markdown may differ: the book shows the committed prose with the run's outputs.)  ``make nbval``
+removes the executed copies before it runs, so they never outlive a change of the library.
 """
 
 import sys
@@ -25,8 +26,6 @@ def merged(source_path, executed_path):
     """The committed notebook with the executed copy's outputs, or the reason it cannot be."""
     if not executed_path.exists():
         return None, "no executed copy (did nbval run it?)"
-    if executed_path.stat().st_mtime < source_path.stat().st_mtime:
-        return None, "the notebook changed after it was executed"
     src = nbformat.read(str(source_path), as_version=4)
     run = nbformat.read(str(executed_path), as_version=4)
     code_src = [c for c in src.cells if c.cell_type == "code"]

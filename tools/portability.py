@@ -1,14 +1,16 @@
 """Compare the reproduction records of two runs of the notebooks (``make portability``).
 
-Usage: python tools/portability.py REFERENCE_RECORDS OTHER_RECORDS [--all]
+Usage: python tools/portability.py REFERENCE_RECORDS OTHER_RECORDS [--checked EXECUTED_DIR] [--all]
 
 ``make nbval`` writes the records of its run to ``_build/reproduction``; ``make portability`` runs the
 notebooks again under a second floating-point configuration and writes them elsewhere.  nbval has
 already compared the checked outputs with the committed ones; this script looks at what nbval cannot
 see, the full-precision value of every recorded quantity:
 
-* an outcome (matches / differs) or a one-line form (what a notebook prints) that changed: the
-  script fails;
+* an outcome (matches / differs) that changed, or a one-line form (what a notebook prints) that
+  changed and is printed in a checked cell: the script fails.  ``--checked`` names the folder of the
+  reference run's executed notebooks (``_build/executed``), where the script looks for the lines
+  that checked cells print; without it every line counts as checked;
 * every quantity whose value moved at all, with its *margin*: the distance from the value to the
   nearest rounding boundary of its printed digits (:meth:`ddmrc.report.Record.resolution`), divided by
   how far it moved.  A value printed as a bound (``below 5e-11``) has the margin bound / value.  A
@@ -16,8 +18,10 @@ see, the full-precision value of every recorded quantity:
   configuration did would print another digit (a closed-loop simulation with quantisation moved
   by about twice as much on another processor).  Print such a quantity at a coarser resolution (a
   bound, fewer digits, ``digits=`` of :func:`ddmrc.report.record`) or make it less sensitive.
+  Quantities whose lines only unchecked cells print are listed apart: they may move.
 """
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -60,13 +64,26 @@ def margin(rec_a, rec_b):
     return worst_rel, worst_margin
 
 
-def main(ref_dir, other_dir, show_all=False):
+def checked_text(executed_dir):
+    """Everything the checked cells of the executed notebooks printed, by notebook name."""
+    out = {}
+    for path in sorted(Path(executed_dir).glob("*.ipynb")):
+        cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+        out[path.stem] = "\n".join(
+            "".join("".join(o.get("text", "")) + "".join(o.get("data", {}).get("text/plain", ""))
+                    for o in c.get("outputs", []))
+            for c in cells if c["cell_type"] == "code" and "NBVAL_CHECK_OUTPUT" in "".join(c["source"]))
+    return out
+
+
+def main(ref_dir, other_dir, show_all=False, executed=None):
     ref = {s["notebook"]: s for s in report.load_records(ref_dir)}
     other = {s["notebook"]: s for s in report.load_records(other_dir)}
     if not ref:
         print(f"{ref_dir}: no records (run `make nbval` first)", file=sys.stderr)
         return 2
-    failures, moved, n = [], [], 0
+    printed = None if executed is None else checked_text(executed)
+    failures, moved, unchecked, n = [], [], [], 0
     for nb in sorted(ref):
         if nb not in other:
             failures.append(f"{nb}: no records in {other_dir}")
@@ -79,13 +96,14 @@ def main(ref_dir, other_dir, show_all=False):
         for x, y in zip(ra, rb):
             n += 1
             where = f"{nb} | {x.item} | {x.quantity}"
+            is_checked = printed is None or str(x) in printed.get(nb, "")
             if x.status != y.status:
                 failures.append(f"{where}: {x.status} -> {y.status}")
-            elif str(x) != str(y):
+            elif str(x) != str(y) and is_checked:
                 failures.append(f"{where}: prints {x.shown()!r} -> {y.shown()!r}")
             rel, m = margin(x, y)
             if rel > 0:
-                moved.append((m, rel, where, x.shown()))
+                (moved if is_checked else unchecked).append((m, rel, where, x.shown()))
     moved.sort(key=lambda t: t[0])
     fragile = [t for t in moved if t[0] < FRAGILE]
     print(f"{n} recorded quantities in {len(ref)} notebooks; {len(moved)} moved between the two runs, "
@@ -94,13 +112,25 @@ def main(ref_dir, other_dir, show_all=False):
         print(f"  margin {m:10.3g}  moved {rel:8.1e} (relative)  printed {shown:>12s}  {where[:150]}")
     if moved and not show_all:
         print(f"largest relative move: {max(t[1] for t in moved):.1e} (--all lists every quantity that moved)")
+    if unchecked:
+        unchecked.sort(key=lambda t: t[0])
+        print(f"{len(unchecked)} more moved whose lines no checked cell prints (a record asserts its outcome wherever it is "
+              f"called); the least robust:")
+        for m, rel, where, shown in unchecked[:len(unchecked) if show_all else 5]:
+            print(f"  margin {m:10.3g}  moved {rel:8.1e} (relative)  printed {shown[:40]:>12s}  {where[:150]}")
     for f in failures:
         print("CHANGED:", f, file=sys.stderr)
     return 1 if failures else 0
 
 
 if __name__ == "__main__":
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    argv = sys.argv[1:]
+    executed = None
+    if "--checked" in argv:
+        k = argv.index("--checked")
+        executed = Path(argv[k + 1])
+        del argv[k:k + 2]
+    args = [a for a in argv if not a.startswith("--")]
     if len(args) != 2:
         sys.exit(__doc__)
-    sys.exit(main(Path(args[0]), Path(args[1]), "--all" in sys.argv))
+    sys.exit(main(Path(args[0]), Path(args[1]), "--all" in argv, executed))
