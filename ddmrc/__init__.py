@@ -21,6 +21,7 @@ from . import (
                montecarlo,
                plants,
                plotting,
+               precision,
                report,
                results,
                signals,
@@ -46,6 +47,6 @@ __all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "In
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
            "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds",
            "validate", "validation", "eiv", "pem", "inverse_controller", "box_jenkins", "model_based", "fir_model",
-           "identification", "modelbased", "accuracy", "ift", "IFTResult", "report", "export"]
+           "identification", "modelbased", "accuracy", "ift", "IFTResult", "report", "precision", "export"]
 
 __version__ = "0.1.0"

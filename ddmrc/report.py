@@ -42,8 +42,11 @@ from pathlib import Path
 import numpy as np
 
 from .exceptions import InputError, InputTypeError
+from .precision import fmt as _fmt
+from .precision import shown as _shown
+from .precision import step as _step
 
-__all__ = ["record", "figure", "start", "session", "counts", "se", "rel", "interval", "at_se", "Tolerance", "Record",
+__all__ = ["record", "figure", "start", "session", "counts", "se", "rel", "interval", "Tolerance", "Record",
            "ReproductionError", "load_records", "items", "parse_items", "ITEMS_FILE", "default_directory"]
 
 #: Where the book keeps its copy of the item list (relative to the repository root).
@@ -225,34 +228,6 @@ def interval(low, high):
     return Tolerance("interval", low=float(low), high=float(high))
 
 
-def at_se(value, se):
-    """``value`` printed at the digits its standard error allows: rounded to the decade of ``se``.
-
-    For the Monte Carlo statistics a notebook prints in a checked cell (README, "Checked outputs"):
-    ``at_se(0.6008, 0.0100)`` is ``"0.60"``, ``at_se(2.049e-4, 1.3e-5)`` is ``"2.0e-04"``.  A median's
-    standard error is about ``1.25 * IQR / 1.35 / sqrt(n)``.
-
-    Parameters
-    ----------
-    value : float or array_like
-    se : float
-        Its standard error (> 0; with ``se = 0`` the value prints at 4 significant digits).
-
-    Returns
-    -------
-    str
-
-    Notes
-    -----
-    Not in T: book infrastructure.  Never more than 4 significant digits; a value that rounds to zero
-    prints as a bound (``below 0.005``).
-    """
-    se = float(se)
-    if not math.isfinite(se) or se < 0:
-        raise InputError(f"`se` (a standard error) must be finite and >= 0, got {se!r}.")
-    return _shown(_jsonable(value), Tolerance("se", value=se))
-
-
 def _as_tolerance(tolerance):
     if tolerance is None:
         return Tolerance("exact")
@@ -362,14 +337,9 @@ class Record:
     def shown(self):
         """``ours`` as the one-line form prints it: at the resolution of the tolerance.
 
-        * an absolute tolerance ``t`` (a relative one: ``t = r |thesis|``): rounded to the decade of
-          ``2 t``, the resolution of the comparison (``t = 0.005`` prints two decimals); a value that
-          rounds to zero prints as a bound (``below 5e-11``), never as machine-precision digits;
-        * a standard error ``s``: rounded to the decade of ``s`` (a Monte Carlo mean at the digits its
-          standard error allows);
-        * counts, integers, yes/no and text: exactly (a float compared exactly: 4 significant digits);
-          an interval: 3 significant digits, or as many as show on which side of its nearest bound ours lies;
-        * never more than 4 significant digits; ``digits=`` of :func:`record` overrides all this.
+        :func:`ddmrc.precision.shown`: an absolute tolerance ``t`` resolves the decade of ``2 t``
+        (``t = 0.005`` prints two decimals), a standard error its own decade; a value that rounds to
+        zero prints as a bound (``below 5e-11``); ``digits=`` of :func:`record` overrides it.
 
         Returns
         -------
@@ -380,9 +350,7 @@ class Record:
     def resolution(self):
         """The rounding step of :meth:`shown` for each number of ``ours`` (``None`` where it is not a number).
 
-        ``make portability`` (``tools/portability.py``) compares it with how much ``ours`` moves on
-        another floating-point configuration: a quantity that moves by more than a small fraction of
-        its resolution will, on some machine, print another digit.
+        ``tools/portability.py`` compares it with how far ``ours`` moves on another configuration.
 
         Returns
         -------
@@ -476,83 +444,6 @@ def _jsonable(x):
     if isinstance(x, float) and not math.isfinite(x):
         return str(x)
     return x
-
-
-def _fmt(x, sig=4):
-    if x is None:
-        return "–"
-    if isinstance(x, (bool, np.bool_)):
-        return "yes" if x else "no"
-    if isinstance(x, str):
-        return x
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_fmt(v, sig) for v in np.asarray(x).ravel().tolist()) + "]"
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    x = float(x)
-    if x == 0 or not math.isfinite(x):
-        return str(x)
-    return f"{x:.{sig}g}"
-
-
-def _decade(x):
-    return 10.0 ** math.floor(math.log10(x))
-
-
-def _step(x, tol, thesis=None, digits=None):
-    """The power of ten ``ours`` is rounded to in its printed form (see :meth:`Record.shown`)."""
-    x = float(x)
-    mag = _decade(abs(x)) if x != 0 else None
-    if digits is not None:
-        return None if mag is None else mag / 10.0 ** (digits - 1)
-    step = None
-    if tol.kind == "abs" and tol.value > 0:
-        step = 2 * tol.value
-    elif tol.kind == "rel" and tol.value > 0 and thesis is not None:
-        b = np.abs(np.asarray(thesis, dtype=float))
-        if b.size and np.all(np.isfinite(b)) and b.min() > 0:
-            step = 2 * tol.value * float(b.min())
-    elif tol.kind == "se" and tol.value > 0:
-        step = tol.value
-    if step is not None:
-        q = _decade(step)
-        return q if mag is None else max(q, mag / 1000)            # never more than 4 significant digits
-    if mag is None:
-        return None
-    if tol.kind == "interval":
-        # 3 significant digits, or as many as show on which side of the nearest finite bound ours lies
-        gaps = [abs(x - b) for b in (tol.low, tol.high) if b is not None and math.isfinite(b) and b != x]
-        q = min([mag / 100] + [_decade(g) for g in gaps])
-        return max(q, mag / 1000)
-    return mag / 1000
-
-
-def _at(x, q):
-    """``x`` rounded to a multiple of the power of ten ``q``."""
-    if x == 0:
-        return "0"
-    if abs(x) < q / 2:
-        return f"below {q / 2:g}"
-    v = round(x / q) * q
-    if abs(v) < 1e-3 or abs(v) >= 1e5:                         # scientific, with the digits down to q
-        sig = max(1, math.floor(math.log10(abs(v))) - round(math.log10(q)) + 1)
-        return f"{v:.{sig - 1}e}"
-    return f"{v:.{max(0, -round(math.log10(q)))}f}"
-
-
-def _shown(x, tol, thesis=None, digits=None):
-    """The printed form of ``ours`` (see :meth:`Record.shown`)."""
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_shown(v, tol, thesis, digits) for v in np.asarray(x).ravel().tolist()) + "]"
-    if x is None or isinstance(x, (bool, np.bool_, str, int, np.integer)):
-        return _fmt(x)
-    x = float(x)
-    if not math.isfinite(x):
-        return str(x)
-    if digits is None and (tol.kind in ("exact", "counts") or (tol.kind in ("abs", "rel", "se") and not tol.value)):
-        return _fmt(x)                                         # no resolution to round to: 4 significant digits
-    q = _step(x, tol, thesis, digits)
-    return "0" if q is None else _at(x, q)
 
 
 # --------------------------------------------------------------------------------------------

@@ -53,7 +53,9 @@ def _load(app):
 
 
 def _fmt(x):
-    return _report()._fmt(x)
+    from .precision import fmt
+
+    return fmt(x)
 
 
 def _doc_link(notebook, text=None):

@@ -214,10 +214,13 @@ def test_record_from_dict_round_trip_and_resolution():
 
 
 def test_at_se_rounds_a_statistic_to_the_decade_of_its_standard_error():
-    assert report.at_se(0.6008, 0.0100) == "0.60"
-    assert report.at_se(2.049e-4, 1.3e-5) == "2.0e-04"
-    assert report.at_se([0.09652, 0.09569], 3.5e-4) == "[0.0965, 0.0957]"
-    assert report.at_se(0.0012, 0.0) == "0.0012"
-    assert report.at_se(1e-6, 0.01) == "below 0.005"
+    from ddmrc.precision import at_se
+
+    assert at_se(0.6008, 0.0100) == "0.60"
+    assert at_se(2.049e-4, 1.3e-5) == "2.0e-04"
+    assert at_se([0.09652, 0.09569], 3.5e-4) == "[0.0965, 0.0957]"
+    assert at_se(0.0012, 0.0) == "0.0012"
+    assert at_se(1e-6, 0.01) == "below 0.005"
+    assert at_se(0.1661, 0.09) == "0.17"
     with pytest.raises(InputError, match="`se`"):
-        report.at_se(1.0, -1.0)
+        at_se(1.0, -1.0)

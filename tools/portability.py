@@ -114,8 +114,8 @@ def main(ref_dir, other_dir, show_all=False, executed=None):
         print(f"largest relative move: {max(t[1] for t in moved):.1e} (--all lists every quantity that moved)")
     if unchecked:
         unchecked.sort(key=lambda t: t[0])
-        print(f"{len(unchecked)} more moved whose lines no checked cell prints (a record asserts its outcome wherever it is "
-              f"called); the least robust:")
+        print(f"{len(unchecked)} more moved whose lines no checked cell prints (a record asserts its outcome "
+              f"wherever it is called); the least robust:")
         for m, rel, where, shown in unchecked[:len(unchecked) if show_all else 5]:
             print(f"  margin {m:10.3g}  moved {rel:8.1e} (relative)  printed {shown[:40]:>12s}  {where[:150]}")
     for f in failures:
