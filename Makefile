@@ -45,11 +45,14 @@ NB_JOBS ?= auto
 NB_PARALLEL := -n $(NB_JOBS) --dist loadgroup --no-loadscope-reorder
 NB_FLAGS := --nbval-lax --nbval-current-env --nbval-cell-timeout=$(NB_CELL_TIMEOUT) -p no:cacheprovider
 NB_EXECUTED := _build/executed
-# The second floating-point configuration of `make portability`: OpenBLAS's generic (Prescott) kernels
-# instead of the machine's (SkylakeX or Haswell), two BLAS threads instead of one, numpy's loops without
-# its AVX2/AVX-512 dispatch (X86_V3, X86_V4 and up), glibc's libm without its FMA/AVX2 variants.
-FP2_ENV := OPENBLAS_CORETYPE=Prescott OPENBLAS_NUM_THREADS=2 \
-    NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR" GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F
+# The second floating-point configuration of `make portability` (x86-64): OpenBLAS's generic (Prescott)
+# kernels instead of the machine's (SkylakeX, Haswell, Zen), two BLAS threads instead of one, numpy's
+# loops without the SIMD dispatch this machine would use (here X86_V3, X86_V4 and up: AVX2, AVX-512),
+# glibc's libm without its FMA/AVX2 variants. Another configuration: make portability FP2_ENV='...'
+NPY_DISPATCHED = $(shell $(BIN)/python -c "import numpy._core._multiarray_umath as m; \
+    print(' '.join(f for f in m.__cpu_dispatch__ if m.__cpu_features__.get(f)))" 2>/dev/null)
+FP2_ENV = OPENBLAS_CORETYPE=Prescott OPENBLAS_NUM_THREADS=2 NPY_DISABLE_CPU_FEATURES="$(NPY_DISPATCHED)" \
+    GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F
 FP2_DIR := _build/portability
 
 BOOK_TOC   ?= book/_toc.yml
@@ -127,6 +130,11 @@ nbval: venv
 # the two runs and how close its printed digits came to changing.
 portability: venv
 	rm -rf $(FP2_DIR)
+	@$(FP2_ENV) $(BIN)/python -c "import numpy, scipy.linalg, threadpoolctl; \
+	    import numpy._core._multiarray_umath as m; \
+	    pools = {(p['architecture'], p['num_threads']) for p in threadpoolctl.threadpool_info()}; \
+	    print('make portability: OpenBLAS', ', '.join(f'{a} x {n} threads' for a, n in sorted(pools)), \
+	          '| numpy SIMD dispatch:', [f for f in m.__cpu_dispatch__ if m.__cpu_features__.get(f)] or 'baseline only')"
 	$(NB_ENV) $(FP2_ENV) DDMRC_CACHE_DIR=$(CURDIR)/$(FP2_DIR)/cache DDMRC_REPORT_DIR=$(CURDIR)/$(FP2_DIR)/reproduction \
 	    $(BIN)/pytest $(NB_PARALLEL) $(NB_FLAGS) --save-executed $(FP2_DIR)/executed notebooks
 	$(BIN)/python tools/portability.py _build/reproduction $(FP2_DIR)/reproduction --checked $(NB_EXECUTED)
