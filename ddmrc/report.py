@@ -41,10 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import precision
 from .exceptions import InputError, InputTypeError
-from .precision import fmt as _fmt
-from .precision import shown as _shown
-from .precision import step as _step
 
 __all__ = ["record", "figure", "start", "session", "counts", "se", "rel", "interval", "Tolerance", "Record",
            "ReproductionError", "load_records", "items", "parse_items", "ITEMS_FILE", "default_directory"]
@@ -121,16 +119,16 @@ class Tolerance:
         """
         u = f" {unit}" if unit else ""
         if self.kind == "abs":
-            return f"± {_fmt(self.value, 2)}{u}"
+            return f"± {precision.fmt(self.value, 2)}{u}"
         if self.kind == "rel":
-            return f"± {_fmt(100 * self.value, 2)} %"
+            return f"± {precision.fmt(100 * self.value, 2)} %"
         if self.kind == "se":
-            return f"± {self.k:g} se (se = {_fmt(self.value, 2)}{u})"
+            return f"± {self.k:g} se (se = {precision.fmt(self.value, 2)}{u})"
         if self.kind == "counts":
             nt = self.n_thesis or self.n
             return f"two counts of {self.n} and {nt} runs, Fisher exact p ≥ {self.level:g}"
         if self.kind == "interval":
-            return f"in [{_fmt(self.low)}, {_fmt(self.high)}]{u}"
+            return f"in [{precision.fmt(self.low)}, {precision.fmt(self.high)}]{u}"
         return "exact"
 
 
@@ -345,7 +343,7 @@ class Record:
         -------
         str
         """
-        return _shown(self.ours, self.tolerance, self.thesis, self.digits)
+        return precision.shown(self.ours, self.tolerance, self.thesis, self.digits)
 
     def resolution(self):
         """The rounding step of :meth:`shown` for each number of ``ours`` (``None`` where it is not a number).
@@ -359,7 +357,7 @@ class Record:
         def one(v):
             if v is None or isinstance(v, (bool, str)) or not math.isfinite(float(v)) or isinstance(v, int):
                 return None
-            return _step(v, self.tolerance, self.thesis, self.digits)
+            return precision.step(v, self.tolerance, self.thesis, self.digits)
 
         if isinstance(self.ours, (list, tuple)):
             return [one(v) for v in np.asarray(self.ours).ravel().tolist()]
@@ -367,7 +365,7 @@ class Record:
 
     def __str__(self):
         u = f" {self.unit}" if self.unit else ""
-        return (f"{self.item} | {self.quantity}: ours {self.shown()}{u}, {self.source} {_fmt(self.thesis)}{u} "
+        return (f"{self.item} | {self.quantity}: ours {self.shown()}{u}, {self.source} {precision.fmt(self.thesis)}{u} "
                 f"({self.tolerance.describe(self.unit)}) -> {self.status}")
 
     def _repr_pretty_(self, p, cycle):
@@ -387,7 +385,7 @@ def _compare(ours, thesis, tol):
     if tol.kind == "interval":
         x = np.atleast_1d(np.asarray(ours, dtype=float))
         ok = bool(np.all((x >= tol.low) & (x <= tol.high)))
-        return ok, None, f"ours {'inside' if ok else 'outside'} [{_fmt(tol.low)}, {_fmt(tol.high)}]"
+        return ok, None, f"ours {'inside' if ok else 'outside'} [{precision.fmt(tol.low)}, {precision.fmt(tol.high)}]"
     if thesis is None:
         raise InputError(f"`thesis` is None: a {tol.kind!r} tolerance needs the published value "
                          "(use report.interval(lo, hi) or tolerance=None for a claim).")
@@ -421,8 +419,8 @@ def _compare(ours, thesis, tol):
     ok = bool(np.all(d <= bound + 1e-12 * np.maximum(1.0, np.abs(b))))
     worst = float(np.max(d))
     if tol.kind == "se" and tol.value > 0:
-        return ok, None, f"|difference| = {_fmt(worst)} = {worst / tol.value:.2f} se"
-    return ok, None, f"|difference| = {_fmt(worst)}"
+        return ok, None, f"|difference| = {precision.fmt(worst)} = {worst / tol.value:.2f} se"
+    return ok, None, f"|difference| = {precision.fmt(worst)}"
 
 
 def _plain(x):
