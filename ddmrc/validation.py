@@ -30,23 +30,69 @@ at DC; with ``m`` integrators in ``K``:
   integrator of ``K0`` (an integrator of ``G`` does not help: ``G / (1 + K0 G) -> 1 / K0(1)``), so ``X``
   needs ``m - n0`` zeros at 1, ``n0`` the number of integrators of ``K0`` (argument ``K0_integrators``);
 * case c): ``X(1) G(1) = 1`` (one integrator; ``G(1)`` estimated from the DC line of the data).
+
+Between the lines (``check``).  Theorem 4.1 needs ``||Delta||_inf``, the largest ``|Delta|`` at *every*
+frequency; periodic data estimate the plant only at the DFT lines ``2 pi k / Np``.  T's test (4.5)
+takes the largest ``|Delta-hat|`` at the lines (``check="lines"``).  That can approve a destabilising
+controller: ``Delta = X (1 + K G) - K G`` is affine in the free filter ``X``, and a flexible ``X`` can
+make ``|Delta-hat|`` small at the lines and large between them.  With ``n`` free parameters ``X`` can
+meet any ``2 m`` real conditions at ``m`` lines (so ``n >= 2 m`` makes ``gamma = 0`` whatever the plant:
+refused), and already ``n = 8`` validates the destabilising ``K8`` of Table 4.1 on noise-free data.
+The line values determine ``Delta`` between the lines only if its impulse response (about the length
+of ``X``'s plus the settling of ``K G``) fits in one period, and then only up to the grid error
+``(pi/Np) sum_k k |d(k)|`` of T (A.2); ``check="lines"`` warns (:class:`GridWarning`) when the response
+interpolated between the lines exceeds ``delta_N`` at the minimiser.
+
+``check="all"`` (the default) evaluates ``Delta-hat`` at every frequency instead.  ``X`` and ``K`` are
+known exactly everywhere; only the data-dependent part is interpolated: the plant's response (in case
+b) the closed-loop responses ``U1/R`` and ``Y/R``, in case c) ``G`` from both experiments) by its FIR
+model over one period, the inverse DFT of the line estimates with the last tap set to zero by least
+squares weighted with the input spectrum (so that the weakly excited DC line of a PRBS hardly counts).
+That model is exact at every line, and between the lines when the impulse response has decayed
+within one period (T's assumption A5-A6 on periodic data, checked a posteriori: :class:`GridWarning`
+when the tail of the FIR model rises above its noise).  The minimax (4.5) is then solved over all
+frequencies by cutting planes: solve at the lines, find the largest ``|Delta-hat|`` on a grid 16 times
+finer than the lines, refine its local maxima, add them, and solve again until no frequency exceeds
+``gamma``.  No rule on ``X`` is needed then: by Theorem 4.1 applied to the interpolated plant, a
+destabilising ``K`` has ``||Delta-hat||_inf >= 1`` for every stable ``X``, and the noise enters through
+``K (G - G-hat) / (1 + K G-hat)``, which does not depend on ``X``.  The rule is on the data: the period
+must be longer than the settling of the plant's response.  Non-periodic data give the windowed estimate
+(3.7) at any frequency; ``check="all"`` checks it on a grid 16 times finer than (3.10) the same way.
 """
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .data import Experiment
-from .exceptions import InputError, InputTypeError
-from .signals import windowed_spectrum
+from .exceptions import InputError, InputTypeError, SolverError
+from .signals import windowed_spectrum, xcorr
 from .solve import minmax_bound
 from .stability import _lines_from, check_delta_N, default_lines
 from .structures import Structure, fir
 from .systems import _polyval_q, _trim, as_tf, is_stable, polymul, qcoeffs, remove_unit_roots, unit_root_multiplicity
 
-__all__ = ["validate", "ValidationResult", "dc_rows"]
+__all__ = ["validate", "ValidationResult", "GridWarning", "dc_rows"]
 
 _CASES = {"stable": "a", "unstable": "b", "nonminimum-phase": "c"}
+_OVERSAMPLE = 16                       # the check grid of check="all": 16 points per line spacing
+_MAX_ROUNDS = 50
+
+
+class GridWarning(UserWarning):
+    """The data do not determine ``Delta`` between the frequencies the test checked.
+
+    Issued by :func:`validate` when ``check="lines"`` validates a controller although the response
+    interpolated between the DFT lines exceeds ``delta_N``, or when the FIR model of one period that
+    ``check="all"`` interpolates with has not decayed at its end (a period shorter than the plant's
+    settling).
+
+    Notes
+    -----
+    T §4.3, "Guaranteeing stability for a finite number of data": the error between the
+    frequencies of the grid (T (A.2)) must be covered by ``delta_N``.
+    """
 
 
 @dataclass
@@ -222,7 +268,7 @@ def _cancel(num, den, n):
 
 
 def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", frequencies=None, unit_gain=None,
-             experiment2=None, K0_integrators=None, l2=None, solver=None):
+             experiment2=None, K0_integrators=None, l2=None, check="all", solver=None):
     """Data-driven stability test of a given controller (T Proposition 4.1, (4.5)).
 
     Parameters
@@ -263,17 +309,36 @@ def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", fr
     l2 : int, optional
         Half-width of the rectangular lag window of the spectral estimates (3.8): required for
         non-periodic data.
+    check : {"all", "lines"}
+        Where ``|Delta-hat|`` is bounded.  ``"all"`` (default): at every frequency, the data's
+        responses interpolated between the DFT lines by their FIR model over one period (module
+        docstring), the minimax solved by cutting planes; needs every DFT line excited (a PRBS, a
+        full multisine).  ``"lines"``: at ``frequencies`` only, T's (4.5); it can validate a
+        destabilising controller when ``X`` is flexible (it warns, :class:`GridWarning`, when the
+        interpolated response exceeds ``delta_N`` between the lines, and refuses an ``X`` with as many
+        free parameters as the lines have real conditions).  For non-periodic data ``"all"`` checks
+        the windowed estimate on a grid 16 times finer than ``frequencies``.
     solver : str, optional
         cvxpy solver (default Clarabel).
 
     Returns
     -------
     ValidationResult
+        ``frequencies`` are those the minimax was finally solved on (the constraint lines, and with
+        ``check="all"`` the frequencies between them that were added); ``info["decided_by"]`` lists the
+        frequencies where ``|Delta-hat|`` reaches ``gamma`` and ``info["between_lines"]`` whether one of
+        them lies between the DFT lines.
 
     Raises
     ------
     InputError, InputTypeError
         On invalid arguments or data that do not fit the case.
+
+    Warns
+    -----
+    GridWarning
+        ``check="lines"`` validated although ``|Delta-hat|`` exceeds ``delta_N`` between the lines; or
+        the FIR model that ``check="all"`` interpolates with has not decayed within one period.
 
     Notes
     -----
@@ -330,6 +395,9 @@ def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", fr
         raise InputError("`experiment2` is used only with plant_type='nonminimum-phase'.")
     if periodic and l2 is not None:
         raise InputError("`l2` is for non-periodic data; periodic data use the DFT lines (3.15).")
+    if check not in ("all", "lines"):
+        raise InputError(f"`check` must be 'all' (|Delta-hat| at every frequency) or 'lines' (at the DFT lines "
+                         f"only, T (4.5)), got {check!r}.")
     if X is None:
         X = fir(7, Ts=Ts)
     if not isinstance(X, Structure):
@@ -347,19 +415,265 @@ def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", fr
     A_dc = dc_rows(X, p) if p else None
     if periodic:
         c, D, w, A_eq, b_eq, extra = _periodic(case, exps, experiment2, K, kn, kd, m, X, A_dc, b_dc, frequencies)
+        if check == "lines":
+            n_free = X.n_params - (0 if A_eq is None else np.linalg.matrix_rank(A_eq))
+            if n_free >= 2 * w.size:
+                raise InputError(
+                    f"`X` has {n_free} free parameters for the {2 * w.size} real conditions of {w.size} lines: it "
+                    "can make Delta-hat vanish at every line whatever the plant, so check='lines' would validate "
+                    "any controller. Use check='all' (the default), or fewer parameters in X.")
+        model = _periodic_model(case, exps, experiment2, kn, kd, X, need=check == "all")
+        dense = _dense_grid(2 * np.pi / exps[0].period, m, kd, X)
     else:
         c, D, w, A_eq, b_eq, extra = _nonperiodic(case, exps[0], experiment2, kn, kd, m, p, X, A_dc, b_dc,
                                                   frequencies, l2)
-    t, z = minmax_bound(c, D, A_eq, b_eq, solver=solver)
-    Dh = c - D @ z
+        model = {"affine": extra.pop("affine"), "tails": []}
+        dense = _dense_grid(2 * np.pi / (2 * extra["l2"] + 1), m, kd, X)
+    if check == "all":                                     # the verdict between the lines rests on the FIR models
+        for msg in model.get("tails", []):
+            warnings.warn(msg, GridWarning, stacklevel=2)
+    if check == "lines":
+        t, z = minmax_bound(c, D, A_eq, b_eq, solver=solver)
+        Dh = c - D @ z
+        extra["check"] = "lines"
+        if model is not None and float(np.max(np.abs(Dh))) <= delta_N:
+            wb, vb = _largest(model["affine"], dense, z)
+            extra["between_max"], extra["between_w"] = vb, wb
+            if vb > delta_N:
+                warnings.warn(
+                    f"validated at the {w.size} DFT lines (gamma = {np.max(np.abs(Dh)):.3g}), but between them "
+                    f"|Delta-hat| reaches {vb:.3g} > delta_N at w = {wb:.4g} rad/sample (the plant interpolated by "
+                    "its FIR model over one period): T's test (4.5) does not see the response between the lines, "
+                    "and a flexible X exploits that. Use check='all' (the default), or fewer parameters in X.",
+                    GridWarning, stacklevel=2)
+    else:
+        t, z, w, rounds = _cutting_planes(model["affine"], w, dense, A_eq, b_eq, solver)
+        c, D = model["affine"](w)
+        Dh = c - D @ z
+        extra.update(check="all", rounds=rounds, dense_points=dense.size)
     rho = extra["rho_p"] + extra["N"] @ z if "N" in extra else z
-    ipk = int(np.argmax(np.abs(Dh)))
-    gamma = float(np.max(np.abs(Dh)))                      # the value of rho itself, not the solver's t
+    vals = np.abs(Dh)
+    if check == "all":                                     # the largest value over every frequency checked
+        wb, vb = _largest(model["affine"], dense, z)
+        if vb > vals.max():
+            cb, Db = model["affine"](np.array([wb]))
+            w, Dh = np.r_[w, wb], np.r_[Dh, cb - Db @ z]
+            vals = np.abs(Dh)
+    order = np.argsort(w, kind="stable")
+    w, Dh, vals = w[order], Dh[order], vals[order]
+    ipk = int(np.argmax(vals))
+    gamma = float(vals.max())                              # the value of rho itself, not the solver's t
+    grid = 2 * np.pi / (exps[0].period if periodic else 2 * extra["l2"] + 1)
+    on_grid = np.abs(w / grid - np.rint(w / grid)) < 1e-9
+    decided = w[vals >= gamma * (1 - 1e-6) - 1e-12]
+    extra.update(decided_by=decided, between_lines=bool(np.any(~on_grid[vals >= gamma * (1 - 1e-6) - 1e-12])))
     info = {"dc_zeros": p, **{k: v for k, v in extra.items() if k not in ("rho_p", "N")}}
     return ValidationResult(gamma=gamma, rho=rho, X=X.controller(rho, Ts=Ts), validated=bool(gamma <= delta_N),
                             w_peak=float(w[ipk]), Delta_hat=Dh, frequencies=w, delta_N=float(delta_N), case=case,
                             unit_gain=p > 0, estimate="periodic (3.15)" if periodic else "windowed (3.7)",
                             n_experiments=len(exps), info=info)
+
+
+def _fir_interpolant(H, weight, noise_std=0.0):
+    """FIR model over one period of a response known at all ``Np`` DFT lines (the ``H_k``).
+
+    The inverse DFT of ``H`` interpolates every line exactly with ``Np`` taps, and between the lines it is
+    the response when the impulse response has decayed within the period.  A weakly excited DC line (a PRBS
+    excites it ``Np + 1`` times less than the others; ``weight`` is the input spectrum ``|R_k|^2``) gives a
+    noisy ``H_0``, which the interpolation would spread over the band below the first line.  When its
+    noise (``noise_std`` of one line for unit weight, from the spread between periods) exceeds 1 % of the
+    response at the first line, ``H_0`` is extrapolated from lines 1 and 2 instead (the real part is even
+    in ``w``: ``a + b w^2``); noise-free data keep the measured value.
+    """
+    H = np.array(H, dtype=complex)
+    Np = H.size
+    if Np >= 5 and weight[0] < 0.1 * np.median(weight[1:]) and noise_std / np.sqrt(weight[0]) > 0.01 * abs(H[1]):
+        w1, w2 = 2 * np.pi / Np, 4 * np.pi / Np
+        H[0] = (w2 ** 2 * H[1].real - w1 ** 2 * H[2].real) / (w2 ** 2 - w1 ** 2)
+    return np.fft.ifft(H).real
+
+
+def _line_noise(x, Np):
+    """Standard deviation of the DFT of one averaged period of ``x`` due to noise, from the spread over periods
+    (0 for a single period: no estimate)."""
+    n_p = x.size // Np
+    if n_p < 2:
+        return 0.0
+    var = float(np.mean(np.var(x.reshape(n_p, Np), axis=0, ddof=1)))
+    return float(np.sqrt(var * Np / n_p))
+
+
+def _tail_message(g, noise, what, Np):
+    """A warning text when the FIR model ``g`` carries weight at the end of its period above its noise."""
+    q = (3 * Np) // 4
+    tail, total = float(np.sum(np.abs(g[q:]))), float(np.sum(np.abs(g)))
+    if total == 0 or tail <= 0.01 * total or tail <= 5 * noise * np.sqrt(Np - q):
+        return None
+    return (f"the FIR model of one period of {what} has {tail / total:.1%} of its weight in the last quarter of the "
+            f"period: its impulse response may not have decayed within Np = {Np} samples, and then the data do not "
+            "determine Delta between the DFT lines. Use a longer period, or read gamma as a bound at the lines.")
+
+
+def _tap_noise(line_noise, R):
+    """Standard deviation of one tap of the FIR model ``ifft(X_k / R_k)``, from the noise of one line."""
+    return float(line_noise / R.size * np.sqrt(np.sum(1.0 / np.abs(R) ** 2)))
+
+
+def _periodic_model(case, exps, experiment2, kn, kd, X, need):
+    """``Delta-hat(w, rho) = c(w) - D(w) rho`` at any frequency, from FIR models over one period.
+
+    ``None`` when some DFT line is not excited (the responses cannot be interpolated); with ``need`` that
+    is an error (check="all").
+    """
+    Np = exps[0].period
+    inputs = [e.dft["R"] for e in exps] + ([experiment2.dft["R"]] if case == "c" else [])
+    for R in inputs:
+        if np.any(np.abs(R) <= 1e-8 * np.abs(R).max()):
+            if need:
+                raise InputError(
+                    "check='all' interpolates the data between the DFT lines, which needs every line of the period "
+                    "excited (a PRBS or a multisine on every line); this input leaves some lines without power. "
+                    "Excite every line, or use check='lines' (T (4.5): the lines only, which can validate a "
+                    "destabilising controller when X is flexible).")
+            return None
+
+    def fir(e, name, sig):
+        F, R = e.dft, e.dft["R"]
+        noise = _line_noise(getattr(e, sig), Np)
+        g = _fir_interpolant(F[name] / R, np.abs(R) ** 2, noise)
+        return g, _tail_message(g, _tap_noise(noise, R), sig_names[name], Np)
+
+    sig_names = {"Y": "the response from r to y", "U1": "the response from r to u1"}
+    tails = []
+    if case == "a":
+        gG, msg = fir(exps[0], "Y", "y")
+        tails.append(msg)
+    elif case == "b":
+        pairs = []
+        for e in exps:
+            gu, mu = fir(e, "U1", "u1")
+            gy, my = fir(e, "Y", "y")
+            pairs.append((gu, gy))
+            tails += [mu, my]
+    else:
+        g1, m1 = fir(exps[0], "Y", "y")
+        g2, m2 = fir(experiment2, "Y", "y")
+        tails += [m1, m2]
+
+    def affine(w):
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Kw = _polyval_q(kn, w) / _polyval_q(kd, w)
+        B = X.freqresp(w).T
+        if case == "a":
+            Gw = _polyval_q(gG, w)
+            return -Kw * Gw, -B * (1 + Kw * Gw)[:, None]
+        if case == "b":
+            s = np.mean([1 + _polyval_q(gu, w) + Kw * _polyval_q(gy, w) for gu, gy in pairs], axis=0)
+            return np.ones(w.size, dtype=complex), B * s[:, None]
+        G1, G2 = _polyval_q(g1, w), _polyval_q(g2, w)
+        return -Kw * G1, -B * (G1 * (1 + Kw * G2))[:, None]
+
+    return {"affine": affine, "tails": [t for t in tails if t]}
+
+
+def _dense_grid(spacing, m, kd, X):
+    """The check grid of check='all': ``_OVERSAMPLE`` points per ``spacing`` over ``[0, pi]`` (without DC when
+    K integrates), finer when ``K`` or ``X`` has poles near the unit circle (their peaks are narrower)."""
+    r = 0.0
+    for den in (remove_unit_roots(kd, m), X.den):          # q^-1 coefficients: np.roots gives the poles in z
+        d = np.trim_zeros(np.asarray(den, dtype=float), "b")
+        if d.size > 1:
+            r = max(r, float(np.max(np.abs(np.roots(d)))))
+    h = min(spacing / _OVERSAMPLE, max((1.0 - r) / 4, 1e-5))
+    n = int(min(np.ceil(np.pi / h), 1 << 18))
+    w = np.linspace(0.0, np.pi, n + 1)
+    return w[1:] if m else w
+
+
+def _largest(affine, dense, z):
+    """Largest ``|Delta-hat(w, z)|`` over the dense grid, its local maxima refined: ``(w, value)``."""
+    from scipy.optimize import minimize_scalar
+
+    c, D = affine(dense)
+    vals = np.abs(c - D @ z)
+    n = vals.size
+    peaks = [i for i in range(n) if (i == 0 or vals[i] >= vals[i - 1]) and (i == n - 1 or vals[i] >= vals[i + 1])]
+    peaks = sorted(peaks, key=lambda i: -vals[i])[:8]
+    best_w, best_v = float(dense[int(np.argmax(vals))]), float(vals.max())
+
+    def f(x):
+        cc, DD = affine(np.array([x]))
+        return -float(np.abs(cc[0] - DD[0] @ z))
+
+    for i in peaks:
+        lo, hi = dense[max(i - 1, 0)], dense[min(i + 1, n - 1)]
+        if hi <= lo:
+            continue
+        res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * np.pi})
+        if -res.fun > best_v:
+            best_w, best_v = float(res.x), float(-res.fun)
+    return best_w, best_v
+
+
+def _minmax(c, D, A_eq, b_eq, solver):
+    """:func:`ddmrc.solve.minmax_bound` on orthonormal coordinates of the problem.
+
+    The cutting planes add frequencies close to each other, and a long ``X`` has many parameters for few
+    conditions: in the original coordinates the interior-point solver can fail on such a degenerate
+    problem.  The equalities are eliminated and the real stacked matrix ``[Re D; Im D]`` replaced by its
+    orthonormal factor from the SVD (directions it does not see dropped), which changes nothing in the
+    minimum and keeps the solver well conditioned.
+    """
+    from scipy.linalg import null_space
+
+    n = D.shape[1]
+    if A_eq is not None:
+        rho_p = np.linalg.lstsq(A_eq, b_eq, rcond=None)[0]
+        Nz = null_space(A_eq)
+    else:
+        rho_p, Nz = np.zeros(n), np.eye(n)
+    c1, D1 = c - D @ rho_p, D @ Nz
+    if D1.shape[1] == 0:
+        return float(np.abs(c1).max()), rho_p
+    _, sv, Vt = np.linalg.svd(np.vstack([D1.real, D1.imag]), full_matrices=False)
+    keep = sv > sv[0] * 1e-12
+    T = Vt[keep].T / sv[keep]                              # D1 T has orthonormal real columns
+    t, y = minmax_bound(c1, D1 @ T, solver=solver)
+    return t, rho_p + Nz @ (T @ y)
+
+
+def _cutting_planes(affine, w0, dense, A_eq, b_eq, solver):
+    """``min_z max_w |c(w) - D(w) z|`` over every frequency: solve on a set, add the frequencies that exceed it."""
+    from scipy.optimize import minimize_scalar
+
+    W = np.asarray(w0, dtype=float)
+    cd, Dd = affine(dense)
+    for rounds in range(1, _MAX_ROUNDS + 1):
+        c, D = affine(W)
+        t, z = _minmax(c, D, A_eq, b_eq, solver)
+        vals = np.abs(cd - Dd @ z)
+        tol = t * (1 + 1e-6) + 1e-10
+        n = vals.size
+        peaks = [i for i in range(n) if vals[i] > tol and (i == 0 or vals[i] >= vals[i - 1])
+                 and (i == n - 1 or vals[i] >= vals[i + 1])]
+        if not peaks:
+            return t, z, W, rounds
+        new = []
+        for i in sorted(peaks, key=lambda i: -vals[i])[:8]:
+            lo, hi = dense[max(i - 1, 0)], dense[min(i + 1, n - 1)]
+
+            def f(x):
+                cc, DD = affine(np.array([x]))
+                return -float(np.abs(cc[0] - DD[0] @ z))
+
+            res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * np.pi}) \
+                if hi > lo else None
+            new.append(float(res.x) if res is not None and -res.fun >= vals[i] else float(dense[i]))
+        W = np.unique(np.r_[W, new])
+    raise SolverError(f"check='all' did not converge in {_MAX_ROUNDS} rounds of cutting planes ({W.size} "
+                      "frequencies): |Delta-hat| keeps exceeding the bound between the frequencies added. Use "
+                      "fewer parameters in X, or check='lines' with its warning.")
 
 
 def _periodic(case, exps, experiment2, K, kn, kd, m, X, A_dc, b_dc, frequencies):
@@ -468,4 +782,18 @@ def _nonperiodic(case, exp, experiment2, kn, kd, m, p, X, A_dc, b_dc, frequencie
                          "`frequencies` or a larger `l2`.")
     _, P0 = windowed_spectrum(r, s0, l2, w)
     Pc = np.array([windowed_spectrum(r, col, l2, w)[1] for col in cols])
-    return P0 / Pr, -(Pc / Pr).T, w, None, None, {"l2": l2, "rho_p": rho_p, "N": N}
+    # the same estimate at any frequency (check="all"): the windowed correlations (3.8) once, then (3.9)
+    lags, Rr = xcorr(r, r, l2)
+    _, Rs = xcorr(r, np.vstack([s0, *cols]) if cols else s0[None, :], l2)
+    Pr_ref = np.abs(Pr).max()
+
+    def affine(wq):
+        E = np.exp(-1j * np.outer(lags, np.atleast_1d(np.asarray(wq, dtype=float))))
+        pr = Rr @ E
+        if np.any(np.abs(pr) <= 1e-10 * Pr_ref):
+            raise InputError("the windowed input spectrum vanishes between the constraint frequencies, where "
+                             "check='all' evaluates the estimate; use a larger `l2`, or check='lines'.")
+        P = (Rs @ E) / pr
+        return P[0], -P[1:].T
+
+    return P0 / Pr, -(Pc / Pr).T, w, None, None, {"l2": l2, "rho_p": rho_p, "N": N, "affine": affine}

@@ -1,5 +1,7 @@
 """Data-driven stability test (T chapter 4): ddmrc.validate."""
 
+import functools
+
 import control
 import numpy as np
 import pytest
@@ -10,6 +12,12 @@ from ddmrc.exceptions import InputError, InputTypeError
 from ddmrc.plants import benchmarks
 from ddmrc.systems import freqresp, is_stabilizing, lsim_periodic
 from ddmrc.validation import ValidationResult, minmax_bound, validate
+
+# These tests pin T's test (4.5), the minimax at the DFT lines (check="lines"); the check at every
+# frequency, ddmrc's default, is tested in tests/test_validation_between.py.
+validate_T = functools.partial(validate, check="lines")
+# ... whose verdicts between the lines GridWarning reports (tested there too)
+pytestmark = pytest.mark.filterwarnings("ignore::ddmrc.validation.GridWarning")
 
 NP = 127
 
@@ -27,7 +35,7 @@ def setup():
 
 
 def test_stabilising_controller_validated(setup):
-    res = validate(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9)
+    res = validate_T(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9)
     assert isinstance(res, ValidationResult)
     assert res.gamma < 0.9 and res.validated and bool(res)
     assert res.unit_gain and res.case == "a"
@@ -42,8 +50,8 @@ def test_stabilising_controller_validated(setup):
 
 
 def test_default_structure_is_fir8(setup):
-    a = validate(setup["K"], setup["exp"], delta_N=0.9)
-    b = validate(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9)
+    a = validate_T(setup["K"], setup["exp"], delta_N=0.9)
+    b = validate_T(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9)
     assert a.rho.size == 8 and np.isclose(a.gamma, b.gamma, rtol=1e-5, atol=1e-7)
 
 
@@ -52,38 +60,38 @@ def test_destabilising_controller_not_validated(setup, gain):
     # Theorem 4.1: no X makes delta < 1 for a destabilising K
     assert not is_stabilizing(setup["G"], gain * setup["K"])
     for n in (4, 8, 16):
-        res = validate(gain * setup["K"], setup["exp"], structures.fir(n - 1), delta_N=0.9)
+        res = validate_T(gain * setup["K"], setup["exp"], structures.fir(n - 1), delta_N=0.9)
         assert res.gamma >= 1 - 1e-6 and not res.validated
 
 
 def test_gamma_decreases_with_n_rho(setup):
-    g = [validate(setup["K"], setup["exp"], structures.fir(n - 1), delta_N=0.9).gamma for n in (2, 4, 8, 12, 16)]
+    g = [validate_T(setup["K"], setup["exp"], structures.fir(n - 1), delta_N=0.9).gamma for n in (2, 4, 8, 12, 16)]
     assert all(b <= a + 1e-6 for a, b in zip(g, g[1:]))
     assert g[-1] < 0.1
 
 
 def test_unit_gain_forced(setup):
-    free = validate(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9, unit_gain=False)
-    fixed = validate(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9, unit_gain=True)
+    free = validate_T(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9, unit_gain=False)
+    fixed = validate_T(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9, unit_gain=True)
     assert not free.unit_gain and fixed.unit_gain
     assert free.gamma <= fixed.gamma + 1e-6
 
 
 def test_frequencies_subset(setup):
     w = 2 * np.pi * np.arange(1, 20) / NP
-    res = validate(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9, frequencies=w)
+    res = validate_T(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9, frequencies=w)
     assert np.allclose(res.frequencies, w)
-    full = validate(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9)
+    full = validate_T(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9)
     assert res.gamma <= full.gamma + 1e-6
 
 
 def test_stable_controller_no_unit_gain(setup):
     # a static gain: no integrator, no equality; DC usable on request
     w = 2 * np.pi * np.arange(0, 64) / NP
-    good = validate(0.02, setup["exp"], structures.fir(15), delta_N=0.9, frequencies=w)
+    good = validate_T(0.02, setup["exp"], structures.fir(15), delta_N=0.9, frequencies=w)
     assert not good.unit_gain and 0.0 in good.frequencies
     assert good.validated and is_stabilizing(setup["G"], control.tf([0.02], [1], 1.0))
-    bad = validate(0.2, setup["exp"], structures.fir(15), delta_N=0.9)
+    bad = validate_T(0.2, setup["exp"], structures.fir(15), delta_N=0.9)
     assert bad.gamma >= 1 - 1e-6 and not is_stabilizing(setup["G"], control.tf([0.2], [1], 1.0))
 
 
@@ -93,17 +101,17 @@ def test_case_b_closed_loop(setup):
     u1 = -lsim_periodic(control.feedback(K * G, 1), r1)
     exp = ddmrc.Experiment(np.tile(r1, 4), np.tile(y, 4), u1=np.tile(u1, 4), period=NP)
     kw = dict(delta_N=0.9, plant_type="unstable", K0_integrators=1)      # K0 = K integrates
-    same = validate(K, exp, structures.fir(0), **kw)
+    same = validate_T(K, exp, structures.fir(0), **kw)
     assert same.gamma < 1e-8 and same.case == "b"                   # X = 1 gives Delta = 0 for K = K0
-    assert validate(1.5 * K, exp, structures.fir(7), **kw).validated
-    bad = validate(5 * K, exp, structures.fir(7), **kw)
+    assert validate_T(1.5 * K, exp, structures.fir(7), **kw).validated
+    bad = validate_T(5 * K, exp, structures.fir(7), **kw)
     assert bad.gamma >= 1 - 1e-6 and not bad.validated
-    forced = validate(K, exp, structures.fir(7), delta_N=0.9, plant_type="unstable", unit_gain=True)
+    forced = validate_T(K, exp, structures.fir(7), delta_N=0.9, plant_type="unstable", unit_gain=True)
     assert np.isclose(forced.rho.sum(), 0.0, atol=1e-7)
     with pytest.raises(InputError, match="closed-loop"):
-        validate(K, setup["exp"], delta_N=0.9, plant_type="unstable")
+        validate_T(K, setup["exp"], delta_N=0.9, plant_type="unstable")
     with pytest.raises(InputError, match="open-loop"):
-        validate(K, exp, delta_N=0.9)
+        validate_T(K, exp, delta_N=0.9)
 
 
 def test_case_c_nonminimum_phase(setup):
@@ -114,44 +122,44 @@ def test_case_c_nonminimum_phase(setup):
     e1 = ddmrc.Experiment(np.tile(r1, 4), np.tile(y1, 4), period=NP)
     e2 = ddmrc.Experiment(np.tile(y1, 4), np.tile(y2, 4), period=NP)
     assert is_stabilizing(Gn, K) and not is_stabilizing(Gn, 5 * K)
-    good = validate(K, e1, structures.fir(15), delta_N=0.9, plant_type="nonminimum-phase", experiment2=e2)
+    good = validate_T(K, e1, structures.fir(15), delta_N=0.9, plant_type="nonminimum-phase", experiment2=e2)
     assert good.validated and good.case == "c"
-    bad = validate(5 * K, e1, structures.fir(15), delta_N=0.9, plant_type="nonminimum-phase", experiment2=e2)
+    bad = validate_T(5 * K, e1, structures.fir(15), delta_N=0.9, plant_type="nonminimum-phase", experiment2=e2)
     assert bad.gamma >= 1 - 1e-6 and not bad.validated
     with pytest.raises(InputError, match="experiment2"):
-        validate(K, e1, delta_N=0.9, plant_type="nonminimum-phase")
+        validate_T(K, e1, delta_N=0.9, plant_type="nonminimum-phase")
     with pytest.raises(InputError, match="experiment2"):
-        validate(K, e1, delta_N=0.9, experiment2=e2)
+        validate_T(K, e1, delta_N=0.9, experiment2=e2)
 
 
 def test_bad_inputs(setup):
     K, exp = setup["K"], setup["exp"]
     with pytest.raises(InputError, match="plant_type"):
-        validate(K, exp, delta_N=0.9, plant_type="weird")
+        validate_T(K, exp, delta_N=0.9, plant_type="weird")
     for d in (0.0, 1.0, 1.5, -0.1, np.nan):
         with pytest.raises(InputError, match="delta_N"):
-            validate(K, exp, delta_N=d)
+            validate_T(K, exp, delta_N=d)
     with pytest.raises(InputTypeError, match="delta_N"):
-        validate(K, exp, delta_N="0.5")
+        validate_T(K, exp, delta_N="0.5")
     with pytest.raises(InputTypeError, match="delta_N"):
-        validate(K, exp, delta_N=None)
+        validate_T(K, exp, delta_N=None)
     with pytest.raises(InputTypeError, match="unit_gain"):
-        validate(K, exp, delta_N=0.9, unit_gain="yes")
+        validate_T(K, exp, delta_N=0.9, unit_gain="yes")
     with pytest.raises(InputTypeError, match="Experiment"):
-        validate(K, np.zeros(10), delta_N=0.9)
+        validate_T(K, np.zeros(10), delta_N=0.9)
     nonper = ddmrc.Experiment(exp.r, exp.y)
     with pytest.raises(InputError, match="periodic"):
-        validate(K, nonper, delta_N=0.9)
+        validate_T(K, nonper, delta_N=0.9)
     with pytest.raises(InputTypeError, match="Structure"):
-        validate(K, exp, [1, 2], delta_N=0.9)
+        validate_T(K, exp, [1, 2], delta_N=0.9)
     with pytest.raises(InputError, match="stable filter"):
-        validate(K, exp, structures.integral(2), delta_N=0.9)
+        validate_T(K, exp, structures.integral(2), delta_N=0.9)
     with pytest.raises(InputError, match="DC"):
-        validate(K, exp, delta_N=0.9, frequencies=[0.0, 2 * np.pi / NP])
+        validate_T(K, exp, delta_N=0.9, frequencies=[0.0, 2 * np.pi / NP])
     with pytest.raises(InputError, match="frequencies"):
-        validate(K, exp, delta_N=0.9, frequencies=[0.1234])
+        validate_T(K, exp, delta_N=0.9, frequencies=[0.1234])
     with pytest.raises(InputError, match="stable controllers"):
-        validate(control.tf([1], [1, -1.5], 1.0), exp, delta_N=0.9)
+        validate_T(control.tf([1], [1, -1.5], 1.0), exp, delta_N=0.9)
 
 
 def test_minmax_bound_simple():
@@ -184,7 +192,7 @@ def test_dc_rows_fir_and_laguerre():
 
 def test_double_integrator_gets_two_dc_conditions(setup):
     K2 = setup["K"] * control.tf([1, 0], [1, -1], 1.0)   # one more integrator
-    res = validate(K2, setup["exp"], structures.fir(7), delta_N=0.9)
+    res = validate_T(K2, setup["exp"], structures.fir(7), delta_N=0.9)
     T = ddmrc.validation.dc_rows(structures.fir(7), 2)
     assert res.info["dc_zeros"] == 2 and np.allclose(T @ res.rho, [1, 0], atol=1e-7)
     assert (not res.validated) or is_stabilizing(setup["G"], K2)                    # sufficient only
@@ -202,20 +210,20 @@ def nonperiodic():
 def test_nonperiodic_estimate_matches_periodic(setup, nonperiodic):
     K = setup["K"]
     for gain in (1.0, 3.0):
-        a = validate(gain * K, setup["exp"], structures.fir(7), delta_N=0.9)
-        b = validate(gain * K, nonperiodic, structures.fir(7), delta_N=0.9, l2=60)
+        a = validate_T(gain * K, setup["exp"], structures.fir(7), delta_N=0.9)
+        b = validate_T(gain * K, nonperiodic, structures.fir(7), delta_N=0.9, l2=60)
         assert b.estimate.startswith("windowed") and a.estimate.startswith("periodic")
         assert np.isclose(b.rho.sum(), 1.0, atol=1e-8)                # X(1) = 1 through the null space
         assert abs(a.gamma - b.gamma) < 0.03 and a.validated == b.validated
-    bad = validate(5 * K, nonperiodic, structures.fir(7), delta_N=0.9, l2=60)
+    bad = validate_T(5 * K, nonperiodic, structures.fir(7), delta_N=0.9, l2=60)
     assert bad.gamma >= 1 - 1e-6 and not bad.validated
     assert b.frequencies.size == 61 and b.frequencies[0] == 0.0
     with pytest.raises(InputError, match="l2"):
-        validate(K, nonperiodic, delta_N=0.9)
+        validate_T(K, nonperiodic, delta_N=0.9)
     with pytest.raises(InputError, match="l2"):
-        validate(K, nonperiodic, delta_N=0.9, l2=10 ** 6)
+        validate_T(K, nonperiodic, delta_N=0.9, l2=10 ** 6)
     with pytest.raises(InputError, match="l2"):
-        validate(K, setup["exp"], delta_N=0.9, l2=20)
+        validate_T(K, setup["exp"], delta_N=0.9, l2=20)
 
 
 def test_nonperiodic_noise_free_K_equal_K0_gives_zero(setup):
@@ -227,11 +235,11 @@ def test_nonperiodic_noise_free_K_equal_K0_gives_zero(setup):
     y = ddmrc.systems.lsim(T * control.tf([1], [1], 1.0), r)
     u1 = -ddmrc.systems.lsim(control.feedback(K * G, 1), r)
     exp = ddmrc.Experiment(r, y, u1=u1)
-    res = validate(K, exp, structures.fir(0), delta_N=0.9, plant_type="unstable", K0_integrators=1, l2=40)
+    res = validate_T(K, exp, structures.fir(0), delta_N=0.9, plant_type="unstable", K0_integrators=1, l2=40)
     assert res.gamma < 1e-2
-    assert validate(1.5 * K, exp, structures.fir(7), delta_N=0.9, plant_type="unstable", K0_integrators=1,
+    assert validate_T(1.5 * K, exp, structures.fir(7), delta_N=0.9, plant_type="unstable", K0_integrators=1,
                     l2=40).validated
-    assert not validate(5 * K, exp, structures.fir(7), delta_N=0.9, plant_type="unstable", K0_integrators=1,
+    assert not validate_T(5 * K, exp, structures.fir(7), delta_N=0.9, plant_type="unstable", K0_integrators=1,
                         l2=40).validated
 
 
@@ -245,12 +253,12 @@ def test_nonperiodic_case_c(setup):
     K0 = control.tf([0.05], [1], 1.0)                       # a stable controller (no integrator)
     assert is_stabilizing(Gn, K0) and not is_stabilizing(Gn, 20 * K0)
     kw = dict(delta_N=0.9, plant_type="nonminimum-phase", experiment2=e2, l2=40)
-    assert validate(K0, e1, structures.fir(15), **kw).validated
-    assert not validate(20 * K0, e1, structures.fir(15), **kw).validated
+    assert validate_T(K0, e1, structures.fir(15), **kw).validated
+    assert not validate_T(20 * K0, e1, structures.fir(15), **kw).validated
     with pytest.raises(InputError, match="periodic"):
-        validate(K, e1, structures.fir(15), **kw)           # integrating K: integrated noise in (4.4)
+        validate_T(K, e1, structures.fir(15), **kw)           # integrating K: integrated noise in (4.4)
     with pytest.raises(InputError, match="y1"):
-        validate(K0, e1, structures.fir(15), **{**kw, "experiment2": ddmrc.Experiment(r, y2)})
+        validate_T(K0, e1, structures.fir(15), **{**kw, "experiment2": ddmrc.Experiment(r, y2)})
 
 
 @pytest.fixture(scope="module")
@@ -270,17 +278,17 @@ def integrating_plant():
 def test_case_b_integrating_plant_needs_X_zero_at_dc(integrating_plant):
     d = integrating_plant
     with pytest.raises(InputError, match="K0_integrators"):
-        validate(d["K"], d["exp"], delta_N=0.9, plant_type="unstable")
-    good = validate(d["K"], d["exp"], structures.fir(15), delta_N=0.9, plant_type="unstable", K0_integrators=0)
+        validate_T(d["K"], d["exp"], delta_N=0.9, plant_type="unstable")
+    good = validate_T(d["K"], d["exp"], structures.fir(15), delta_N=0.9, plant_type="unstable", K0_integrators=0)
     assert good.info["dc_zeros"] == 1 and np.isclose(good.rho.sum(), 0.0, atol=1e-7)
     assert good.validated
-    bad = validate(8 * d["K"], d["exp"], structures.fir(15), delta_N=0.9, plant_type="unstable",
+    bad = validate_T(8 * d["K"], d["exp"], structures.fir(15), delta_N=0.9, plant_type="unstable",
                    K0_integrators=0)
     assert not bad.validated
     with pytest.raises(InputError, match="K0_integrators"):
-        validate(d["K"], d["exp"], delta_N=0.9, plant_type="unstable", K0_integrators=-1)
+        validate_T(d["K"], d["exp"], delta_N=0.9, plant_type="unstable", K0_integrators=-1)
     with pytest.raises(InputError, match="K0_integrators"):
-        validate(d["K"], d["exp"], delta_N=0.9, K0_integrators=0)      # case a)
+        validate_T(d["K"], d["exp"], delta_N=0.9, K0_integrators=0)      # case a)
 
 
 def _closed_loop(G, K0, r1, periods, noise=None, rng=None):
@@ -301,24 +309,24 @@ def test_combination_noise_free(setup):
     G, K, r1 = setup["G"], setup["K"], setup["r1"]
     e1 = _closed_loop(G, K, r1, 2)
     kw = dict(delta_N=0.9, plant_type="unstable", K0_integrators=1)
-    one = validate(1.5 * K, e1, structures.fir(7), **kw)
-    three = validate(1.5 * K, [e1, e1, e1], structures.fir(7), **kw)
+    one = validate_T(1.5 * K, e1, structures.fir(7), **kw)
+    three = validate_T(1.5 * K, [e1, e1, e1], structures.fir(7), **kw)
     assert np.isclose(one.gamma, three.gamma, rtol=1e-5) and three.n_experiments == 3
     K0s = [K, 0.7 * K, 1.3 * K]
     exps = [_closed_loop(G, Ki, r1, 2) for Ki in K0s]
-    res = validate(1.5 * K, exps, structures.fir(7), **kw)
+    res = validate_T(1.5 * K, exps, structures.fir(7), **kw)
     w = res.frequencies
     Gw, Kw, Xw = freqresp(G, w), freqresp(1.5 * K, w), freqresp(res.X, w)
     one_m = np.mean([1 / (1 + freqresp(Ki, w) * Gw) for Ki in K0s], axis=0)          # mean of 1 - M_i
     Delta = 1 - Xw * one_m * (1 + Kw * Gw)
     assert np.allclose(res.Delta_hat, Delta, atol=1e-8)
     with pytest.raises(InputError, match=r"experiment\[1\].*closed-loop"):
-        validate(K, [e1, setup["exp"]], **kw)
+        validate_T(K, [e1, setup["exp"]], **kw)
     e_other = _closed_loop(G, K, signals.prbs(6, 1), 2)
     with pytest.raises(InputError, match="same period"):
-        validate(K, [e1, e_other], **kw)
+        validate_T(K, [e1, e_other], **kw)
     with pytest.raises(InputError, match="unstable"):
-        validate(K, [setup["exp"], setup["exp"]], delta_N=0.9)
+        validate_T(K, [setup["exp"], setup["exp"]], delta_N=0.9)
 
 
 def test_combination_reduces_noise(setup):
@@ -326,25 +334,25 @@ def test_combination_reduces_noise(setup):
     G, K, r1 = setup["G"], setup["K"], setup["r1"]
     kw = dict(delta_N=0.9, plant_type="unstable", K0_integrators=1)
     K0s = [K, 0.8 * K, 1.2 * K, 0.9 * K, 1.1 * K, K, 0.85 * K, 1.15 * K]
-    g0 = validate(2.5 * K, [_closed_loop(G, Ki, r1, 2) for Ki in K0s], structures.fir(7), **kw).gamma
+    g0 = validate_T(2.5 * K, [_closed_loop(G, Ki, r1, 2) for Ki in K0s], structures.fir(7), **kw).gamma
     rng = np.random.default_rng(0)
     err1, err8 = [], []
     for _ in range(10):
         exps = [_closed_loop(G, Ki, r1, 2, noise=0.05, rng=rng) for Ki in K0s]
-        err1.append(abs(validate(2.5 * K, exps[0], structures.fir(7), **kw).gamma - g0))
-        err8.append(abs(validate(2.5 * K, exps, structures.fir(7), **kw).gamma - g0))
+        err1.append(abs(validate_T(2.5 * K, exps[0], structures.fir(7), **kw).gamma - g0))
+        err8.append(abs(validate_T(2.5 * K, exps, structures.fir(7), **kw).gamma - g0))
     assert np.mean(err8) < 0.6 * np.mean(err1)
 
 
 def test_long_X_with_dc_condition_solves(setup):
     # regression: Clarabel failed on 32+ taps with the equality X(1) = 1 before it was eliminated
-    res = validate(setup["K"], setup["exp"], structures.fir(47), delta_N=0.9)
+    res = validate_T(setup["K"], setup["exp"], structures.fir(47), delta_N=0.9)
     assert res.validated and np.isclose(res.rho.sum(), 1.0, atol=1e-8) and res.gamma < 0.2
 
 
 def test_orthonormal_basis_for_X(setup):
     # Laguerre basis for X (T (4.1): orthonormal basis functions), with the unit-static-gain condition
     L = structures.laguerre(6, 0.5)
-    res = validate(setup["K"], setup["exp"], L, delta_N=0.9)
+    res = validate_T(setup["K"], setup["exp"], L, delta_N=0.9)
     assert res.validated and np.isclose(L.unit_static_gain_row() @ res.rho, 1.0, atol=1e-8)
-    assert not validate(5 * setup["K"], setup["exp"], L, delta_N=0.9).validated
+    assert not validate_T(5 * setup["K"], setup["exp"], L, delta_N=0.9).validated
