@@ -18,6 +18,7 @@ period, transient) and names the fix in each error.
 import csv
 import difflib
 import io
+import numbers
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -25,7 +26,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .exceptions import InputError
+from .exceptions import InputError, InputTypeError
 
 __all__ = ["Experiment", "read_csv", "TransientWarning"]
 
@@ -42,10 +43,40 @@ class TransientWarning(UserWarning):
     """
 
 
+#: Largest (and inverse of the smallest nonzero) signal magnitude accepted: the estimators form products of up
+#: to four samples (a criterion is a sum of squared correlations), which must stay within double precision
+#: (about 1e-308 to 1e308).
+SCALE_LIMIT = 1e60
+
+
 def _signal(x, name, N=None):
+    """``x`` as a new read-only 1-D float array, checked (type, shape, length, finite, real, scale)."""
     if x is None:
         return None
-    a = np.asarray(x, dtype=float)
+    if isinstance(x, (str, bytes)):
+        raise InputTypeError(f"`{name}` is a {type(x).__name__} ({x[:40]!r}); give its samples as an array of numbers "
+                             "(a numpy array or a list of floats). To read a CSV file, use Experiment.from_csv(path).")
+    try:
+        a = np.array(x)                             # always a copy: later changes of the caller's array change nothing
+    except (TypeError, ValueError) as err:
+        raise InputTypeError(f"`{name}` must be an array of numbers, one sample per time step; numpy cannot make "
+                             f"an array of the {type(x).__name__} given ({err}).") from None
+    if a.dtype.kind == "c":
+        imag = np.abs(a.imag)
+        if imag.size and imag.max() > 1e-12 * max(float(np.abs(a).max()), 1e-300):
+            i = int(np.argmax(imag))
+            raise InputError(f"`{name}` is complex (imaginary part up to {imag.max():.3g}, at sample {i}): an "
+                             "experiment holds real, measured signals. If the imaginary part is rounding (e.g. from "
+                             f"an inverse FFT), pass np.real({name}); otherwise check which signal this is.")
+        a = a.real
+    if a.dtype.kind not in "biuf":
+        try:
+            a = a.astype(float)
+        except (TypeError, ValueError):
+            raise InputTypeError(f"`{name}` must be an array of numbers, one sample per time step; it holds "
+                                 f"{a.dtype.name} values (e.g. {a.ravel()[:1].tolist()}). Convert them to floats "
+                                 "first (text read from a file: Experiment.from_csv does it).") from None
+    a = np.array(a, dtype=float)
     if a.ndim > 1:
         a = np.squeeze(a)
     if a.ndim != 1:
@@ -57,7 +88,78 @@ def _signal(x, name, N=None):
     if bad.any():
         raise InputError(f"`{name}` contains NaN or inf (first at samples {np.flatnonzero(bad)[:5].tolist()}); "
                          "remove or interpolate those samples before building the Experiment.")
+    peak = float(np.max(np.abs(a))) if a.size else 0.0
+    if peak > SCALE_LIMIT or 0 < peak < 1 / SCALE_LIMIT:
+        raise InputError(f"`{name}` reaches {peak:.3g} in magnitude: the estimators form products of up to four "
+                         f"samples, which {'overflow' if peak > 1 else 'underflow'} double precision for signals "
+                         f"outside 1e-60 .. 1e60. Express `{name}` in other units (multiply it by a power of ten): "
+                         "with `r`, `u1`, `u2` divided by s_u and `y` by s_y, the controller for the original units "
+                         "is K = K_scaled * s_u / s_y.")
+    a.setflags(write=False)
     return a
+
+
+def _read_only(a):
+    a.setflags(write=False)
+    return a
+
+
+def _check_Ts(Ts):
+    """``Ts`` as a positive float (InputTypeError for a non-number, InputError for a bad value)."""
+    if isinstance(Ts, np.ndarray) and Ts.ndim == 0:
+        Ts = Ts[()]
+    if isinstance(Ts, (bool, np.bool_)) or not isinstance(Ts, (numbers.Real, np.floating, np.integer)):
+        hint = f" (e.g. Ts={float(Ts)!r})" if isinstance(Ts, str) and _is_float(Ts) else ""
+        raise InputTypeError(f"`Ts` must be a number of seconds (a float), got {type(Ts).__name__} {Ts!r}{hint}.")
+    if not np.isfinite(Ts) or Ts <= 0:
+        raise InputError(f"`Ts` must be a positive sampling time, got {Ts!r}.")
+    return float(Ts)
+
+
+def _is_float(text):
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
+
+
+def _check_period(period):
+    """``period`` as an int >= 3, or None."""
+    if period is None:
+        return None
+    if isinstance(period, np.ndarray) and period.ndim == 0:
+        period = period[()]
+    if (isinstance(period, (bool, np.bool_)) or not isinstance(period, (numbers.Real, np.floating, np.integer))
+            or not np.isfinite(period) or int(period) != period):
+        raise InputError(f"`period` must be an integer number of samples, got {period!r}.")
+    period = int(period)
+    if period < 3:
+        raise InputError(f"`period` must be at least 3 samples, got {period}.")
+    return period
+
+
+def _not_periodic(x, P, label, offset=0):
+    """Why ``x`` does not repeat with period ``P`` (``None`` if it does, or if it holds one period only).
+
+    The one check of periodicity, for :class:`Experiment` and :meth:`Experiment.from_csv` (``label`` names the
+    signal, ``offset`` is the index of sample 0 in the file).
+    """
+    N = x.size
+    if N // P < 2:
+        return None
+    R = x.reshape(-1, P)
+    tol = 1e-9 * float(np.max(np.abs(x)))
+    diff = np.max(np.abs(R - R[0]), axis=1)
+    if diff.max() <= tol:
+        return None
+    k = int(np.argmax(diff > tol))
+    found = _find_period(x, N // 2)
+    hint = (f" `r` repeats every {found} samples: period={found}?" if found is not None else
+            " `r` does not repeat within the record: for non-periodic data leave `period` out.")
+    return (f"{label} is not periodic with period {P}: period {k} (samples {offset + k * P}:{offset + (k + 1) * P}) "
+            f"differs from the first by up to {diff[k]:.3g}.{hint} Periodic data (T assumption A5) repeat the same "
+            "excitation in every period.")
 
 
 # --- CSV files -------------------------------------------------------------------------------------------------
@@ -129,9 +231,6 @@ def _read_table(path, delimiter=None, decimal=".", comments="#", names=None):
         raise InputError(f"`decimal` must be '.' or ',', got {decimal!r}.")
     if delimiter is not None and (not isinstance(delimiter, str) or len(delimiter) != 1):
         raise InputError(f"`delimiter` must be one character (e.g. ',', ';' or '\\t') or None, got {delimiter!r}.")
-    if delimiter == decimal:
-        raise InputError(f"`delimiter` and `decimal` are both {decimal!r}; a decimal comma needs another "
-                         "delimiter (e.g. delimiter=';').")
     if hasattr(path, "read"):
         text, source = path.read(), "the CSV data"
     else:
@@ -150,10 +249,12 @@ def _read_table(path, delimiter=None, decimal=".", comments="#", names=None):
     if not content:
         raise InputError(f"{source} has no data lines (only blank or comment lines).")
     if delimiter is None:
+        # the candidate that splits the first line into the most fields (quotes respected, so that quoted
+        # decimal commas in a comma-separated file do not count)
         first = content[0][1]
-        counts = {d: first.count(d) for d in _DELIMITERS if d != decimal}
+        counts = {d: len(_split(first, d)) for d in _DELIMITERS}
         best = max(counts, key=counts.get)
-        delimiter = best if counts[best] > 0 else None
+        delimiter = best if counts[best] > 1 else None
     if names is None:
         header_line, header = content[0][0], [c.strip() for c in _split(content[0][1], delimiter)]
         content = content[1:]
@@ -183,9 +284,16 @@ def _read_table(path, delimiter=None, decimal=".", comments="#", names=None):
         while len(cells) > n and cells[-1].strip() == "":
             cells = cells[:-1]
         if len(cells) != n:
-            raise InputError(f"{source}, line {ln}: {len(cells)} fields where the header has {n} ({header}). "
-                             "Fix that line (a missing or extra delimiter?), or pass delimiter= if it was "
-                             "guessed wrong.")
+            hint = ("Fix that line (a missing or extra delimiter?), or pass delimiter= if it was guessed wrong "
+                    f"(it was {delimiter!r}).")
+            if delimiter == "," and decimal == ",":
+                hint = ("With delimiter=',' and decimal=',', every number with a decimal comma must be quoted "
+                        "(\"1,5\"); an unquoted one splits into two fields. Quote them, or save the file with "
+                        "another delimiter (e.g. ';') and pass delimiter=';'.")
+            elif delimiter == "," and len(cells) > n:
+                hint += (" If the numbers have decimal commas, pass decimal=',' and quote them (\"1,5\"), or use "
+                         "another delimiter.")
+            raise InputError(f"{source}, line {ln}: {len(cells)} fields where the header has {n} ({header}). {hint}")
         rows.append(cells)
         lines.append(ln)
     if not rows:
@@ -203,10 +311,11 @@ def read_csv(path, *, columns=None, delimiter=None, decimal=".", comments="#", n
     columns : sequence of str, optional
         Columns to convert (default: all).  Other columns may hold text.
     delimiter : str, optional
-        Field separator.  Default: guessed from the header line among ``','``, ``';'`` and tab;
-        whitespace if none of them occurs.
+        Field separator.  Default: guessed from the header line among ``','``, ``';'`` and tab (the
+        one that splits it into the most fields, quotes respected); whitespace if none of them occurs.
     decimal : {".", ","}
-        Decimal separator of the numbers (``","`` needs another delimiter, e.g. ``';'``).
+        Decimal separator of the numbers.  With ``","`` and the delimiter ``','`` the numbers must be
+        quoted (``"1,5"``, as spreadsheets write them); another delimiter (e.g. ``';'``) needs no quotes.
     comments : str or None
         Lines starting with this string are skipped (default ``"#"``).
     names : sequence of str, optional
@@ -253,7 +362,7 @@ def _index_list(idx, limit=5):
 def _find_period(x, pmax):
     """Smallest p in [2, pmax] with x(t + p) = x(t) for all t, or None."""
     N = x.size
-    tol = 1e-9 * max(1.0, float(np.max(np.abs(x))))
+    tol = 1e-9 * float(np.max(np.abs(x)))
     m = min(64, N // 2)
     if pmax < 2 or m < 2:
         return None
@@ -305,8 +414,12 @@ class Experiment:
     Raises
     ------
     InputError
-        On signals of different lengths, NaN or inf, a non-integer period or a record that is
-        not a whole number of periods, a constant excitation, or ``u2 != u1 + r``.
+        On signals of different lengths, NaN or inf, complex values, magnitudes beyond ``1e60`` (or
+        nonzero ones below ``1e-60``), a non-integer period, a record that is not a whole number of
+        periods, an ``r`` that does not repeat with ``period``, an excitation that is identically
+        zero (or constant, for periodic data), a ``y`` that is identically zero, or ``u2 != u1 + r``.
+    InputTypeError
+        If a signal is not an array of numbers (e.g. a string) or ``Ts`` is not a number.
 
     Examples
     --------
@@ -322,6 +435,15 @@ class Experiment:
     The data of the tuning schemes of T §2.2: open loop (T Fig 2.1, ``y = G r + v``) or closed loop
     with any stabilising controller (T Fig 2.2, ``u2 = u1 + r``).  Periodic data (T §2.4.4, A5) give
     the exact correlations (2.45) and the periodic stability estimate (3.15)-(3.16).
+
+    Non-periodic data are taken to start from rest (every signal zero before ``t = 0``, as the
+    estimators filter them from zero initial conditions), so a constant nonzero ``r`` is a step at
+    ``t = 0`` and excites the plant; only an ``r`` that is identically zero does not.  Periodic data
+    are in steady state, where a constant ``r`` excites DC only: it is refused.
+
+    The signals are copied and stored read-only, so changing the caller's arrays later changes
+    nothing, and the cached period averages (:attr:`averaged`, :attr:`dft`) always belong to the
+    stored signals.
     """
 
     r: np.ndarray
@@ -346,29 +468,38 @@ class Experiment:
             u1 = u2 - r
         elif u1 is not None and u2 is not None:
             err = np.max(np.abs(u2 - u1 - r))
-            if err > 1e-8 * max(1.0, np.max(np.abs(u2))):
+            if err > 1e-8 * max(np.max(np.abs(u2)), np.max(np.abs(r))):
                 raise InputError(f"`u2` must equal `u1 + r` (T Fig 2.2); the largest mismatch is {err:.3g}. "
                                  "Pass only one of them, or check which signal is which.")
-        if not np.isfinite(self.Ts) or self.Ts <= 0:
-            raise InputError(f"`Ts` must be a positive sampling time, got {self.Ts!r}.")
-        period = self.period
+        Ts = _check_Ts(self.Ts)
+        period = _check_period(self.period)
         if period is not None:
-            if isinstance(period, (bool, np.bool_)) or int(period) != period:
-                raise InputError(f"`period` must be an integer number of samples, got {period!r}.")
-            period = int(period)
-            if period < 3:
-                raise InputError(f"`period` must be at least 3 samples, got {period}.")
             if N % period:
                 raise InputError(f"N = {N} samples is not a whole number of periods of {period} "
                                  f"(N/period = {N / period:.3f}); keep {N - N % period} samples "
                                  "(whole periods, after the transient).")
-        if np.ptp(r) == 0:
-            raise InputError("`r` is constant: it does not excite the plant.")
+            msg = _not_periodic(r, period, "`r`")
+            if msg:
+                raise InputError(msg)
+        if not np.any(r):
+            raise InputError("`r` is identically zero: it does not excite the plant. Pass the excitation signal "
+                             "(e.g. ddmrc.signals.prbs(...)).")
+        if period is not None and np.ptp(r) == 0:
+            raise InputError(f"`r` is constant: periodic data (period={period}) in steady state are then excited at "
+                             "DC only, and the design needs the other lines (T assumption A6). Use a PRBS or a "
+                             "multisine; a step from rest is non-periodic data (leave `period` out).")
+        if not np.any(y):
+            raise InputError("`y` is identically zero: the plant output carries no information about the plant, and "
+                             "no controller can be tuned from it. Check that `y` is the measured output (the right "
+                             "column or channel, the sensor's units), and that the record covers the response.")
+        for x in (u1, u2):
+            if x is not None:
+                x.setflags(write=False)
         object.__setattr__(self, "r", r)
         object.__setattr__(self, "y", y)
         object.__setattr__(self, "u1", u1)
         object.__setattr__(self, "u2", u2)
-        object.__setattr__(self, "Ts", float(self.Ts))
+        object.__setattr__(self, "Ts", Ts)
         object.__setattr__(self, "period", period)
 
     @classmethod
@@ -447,6 +578,8 @@ class Experiment:
         """
         if transient not in ("warn", "raise", "ignore"):
             raise InputError(f"`transient` must be 'warn', 'raise' or 'ignore', got {transient!r}.")
+        if Ts is not None:
+            Ts = _check_Ts(Ts)
         table = _read_table(path, delimiter, decimal, comments)
         wanted = {"r": r, "y": y, "u1": u1, "u2": u2, "time": time}
         wanted = {k: v for k, v in wanted.items() if v is not None}
@@ -516,29 +649,19 @@ class Experiment:
                              f"{table.source} are {table.names}.")
         # period
         if period is not None:
-            if isinstance(period, (bool, np.bool_)) or not np.isfinite(period) or int(period) != period:
-                raise InputError(f"`period` must be an integer number of samples, got {period!r}.")
-            P = int(period)
+            P = _check_period(period)
             x = data["r"]
-            if P >= 3 and N % P:
+            if N % P:
                 found = _find_period(x, N // 2)
                 hint = "" if found is None or found == P else f" `r` repeats every {found} samples."
                 raise InputError(f"the {N} samples {start}:{stop} are not a whole number of periods of {P} "
                                  f"(N/period = {N / P:.3f}).{hint} Keep whole periods, e.g. "
                                  f"stop={start + (N // P) * P}" + (f" (or start={start + N % P})" if N // P else "")
                                  + ", or correct `period`.")
-            if P >= 3 and N // P >= 2:
-                R = x.reshape(-1, P)
-                tol = 1e-9 * max(1.0, float(np.max(np.abs(x))))
-                diff = np.max(np.abs(R - R[0]), axis=1)
-                if diff.max() > tol:
-                    k = int(np.argmax(diff > tol))
-                    found = _find_period(x, N // 2)
-                    hint = (f" `r` repeats every {found} samples: period={found}?" if found is not None else
-                            " `r` does not repeat within the record: for non-periodic data leave `period` out.")
-                    raise InputError(f"`r` (column {r!r}) is not periodic with period {P}: period {k} (samples "
-                                     f"{start + k * P}:{start + (k + 1) * P}) differs from the first by up to "
-                                     f"{diff[k]:.3g}.{hint}")
+            if N // P >= 2:
+                msg = _not_periodic(x, P, f"`r` (column {r!r})", offset=start)
+                if msg:
+                    raise InputError(msg)
                 if transient != "ignore":
                     for arg in ("y", "u1", "u2"):
                         if arg not in data:
@@ -602,6 +725,16 @@ class Experiment:
         return Experiment(self.r[sel], self.y[sel], u1=u1, u2=None if u1 is None else self.u2[sel], Ts=self.Ts,
                           period=self.period, info=info)
 
+    def __setstate__(self, state):
+        # unpickled arrays (e.g. in a joblib worker) are writeable again: keep the signals read-only
+        for key in ("r", "y", "u1", "u2"):
+            if isinstance(state.get(key), np.ndarray):
+                state[key].setflags(write=False)
+        for key in ("averaged", "dft"):
+            for a in state.get(key, {}).values():
+                a.setflags(write=False)
+        self.__dict__.update(state)
+
     @property
     def N(self):
         """Number of samples."""
@@ -629,7 +762,7 @@ class Experiment:
 
     @cached_property
     def averaged(self):
-        """Period averages as a dict of one-period signals (``r``, ``y`` and ``u1``, ``u2`` if present).
+        """Period averages as a dict of read-only one-period signals (``r``, ``y`` and ``u1``, ``u2`` if present).
 
         Raises
         ------
@@ -643,13 +776,13 @@ class Experiment:
         for name in ("r", "y", "u1", "u2"):
             x = getattr(self, name)
             if x is not None:
-                out[name] = x.reshape(-1, P).mean(axis=0)
+                out[name] = _read_only(x.reshape(-1, P).mean(axis=0))
         return out
 
     @cached_property
     def dft(self):
-        """DFTs of one averaged period: dict with ``R``, ``Y`` (and ``U1``, ``U2``), all ``Np`` lines."""
-        return {name.upper(): np.fft.fft(x) for name, x in self.averaged.items()}
+        """DFTs of one averaged period: dict of read-only ``R``, ``Y`` (and ``U1``, ``U2``), all ``Np`` lines."""
+        return {name.upper(): _read_only(np.fft.fft(x)) for name, x in self.averaged.items()}
 
     def __repr__(self):
         kind = "closed-loop" if self.closed_loop else "open-loop"

@@ -91,15 +91,63 @@ def test_bad_input(r, kwargs, match):
 def test_bad_excitation():
     with pytest.raises(InputError, match="`r` contains NaN"):
         Experiment(np.r_[1.0, np.nan, 0.0], np.zeros(3))
-    with pytest.raises(InputError, match="`r` is constant"):
-        Experiment(np.ones(10), np.zeros(10))
+    with pytest.raises(InputError, match="`r` is constant: periodic data"):
+        Experiment(np.ones(10), np.ones(10), period=5)
+    with pytest.raises(InputError, match="`r` is identically zero"):
+        Experiment(np.zeros(10), np.ones(10))
     with pytest.raises(InputError, match="`r` must have at least 2 samples"):
         Experiment([1.0], [0.0])
 
 
+def test_step_from_rest_is_an_excitation():
+    # T's estimators filter from rest (zero before t = 0): a constant r is a step at t = 0, as in PythonVRFT's test
+    N = 100
+    y = 1 - 0.9 ** np.arange(1, N + 1)                       # 0.1 q^-1 / (1 - 0.9 q^-1) from rest
+    e = Experiment(np.ones(N), y, Ts=0.01)
+    assert e.N == N and not e.periodic
+    Experiment(np.r_[0.0, np.ones(N - 1)], np.r_[0.0, y[:-1]])   # the step one sample later
+
+
+def test_output_identically_zero_is_refused(r):
+    with pytest.raises(InputError, match="`y` is identically zero"):
+        Experiment(r, np.zeros(r.size), period=31)
+
+
+def test_signals_are_copied_and_read_only(r):
+    y = np.roll(r, 1)
+    r_in, y_in = r.copy(), y.copy()
+    e = Experiment(r_in, y_in, period=31)
+    avg = e.averaged["y"].copy()
+    r_in[:] = 0.0
+    y_in[0] = np.nan                                          # would bypass the NaN check if it were shared
+    np.testing.assert_array_equal(e.r, r)
+    np.testing.assert_array_equal(e.y, y)
+    for x in (e.r, e.y, e.averaged["y"], e.dft["Y"]):
+        assert not x.flags.writeable
+        with pytest.raises(ValueError):
+            x[0] = 1.0
+    np.testing.assert_array_equal(e.averaged["y"], avg)
+    c = Experiment(r, y, u1=np.roll(r, 2))
+    assert not c.u1.flags.writeable and not c.u2.flags.writeable
+
+
+def test_read_only_after_pickling(r):
+    import pickle
+
+    e = Experiment(r, np.roll(r, 1), period=31)
+    e.averaged
+    e2 = pickle.loads(pickle.dumps(e))
+    assert not e2.y.flags.writeable and not e2.averaged["y"].flags.writeable
+    np.testing.assert_array_equal(e2.averaged["y"], e.averaged["y"])
+
+
 def test_u2_must_equal_u1_plus_r(rng, r):
     u1 = rng.standard_normal(r.size)
+    y = rng.standard_normal(r.size)
     with pytest.raises(InputError, match=r"`u2` must equal `u1 \+ r`"):
-        Experiment(r, np.zeros(r.size), u1=u1, u2=u1)
+        Experiment(r, y, u1=u1, u2=u1)
     # a rounding-level mismatch is accepted
-    Experiment(r, np.zeros(r.size), u1=u1, u2=u1 + r + 1e-12)
+    Experiment(r, y, u1=u1, u2=u1 + r + 1e-12)
+    # the tolerance is relative: the same signals in other units
+    with pytest.raises(InputError, match=r"`u2` must equal `u1 \+ r`"):
+        Experiment(1e-9 * r, y, u1=1e-9 * u1, u2=1e-9 * (u1 + r) + 1e-12)

@@ -60,6 +60,31 @@ def test_read_csv_decimal_comma_and_quotes_and_bom(tmp_path):
     np.testing.assert_array_equal(d["y [mm]"], [1.25, -2.5])
 
 
+@pytest.mark.parametrize("delimiter", [None, ","])
+def test_read_csv_comma_delimiter_with_quoted_decimal_commas(delimiter):
+    # as a spreadsheet in a decimal-comma locale saves a "CSV (comma delimited)" file
+    text = 't,r,y\n0,"1,5","-2,25"\n"0,1",-1,"3,0"\n'
+    d = read_csv(io.StringIO(text), delimiter=delimiter, decimal=",")
+    assert list(d) == ["t", "r", "y"]
+    np.testing.assert_array_equal(d["t"], [0, 0.1])
+    np.testing.assert_array_equal(d["r"], [1.5, -1])
+    np.testing.assert_array_equal(d["y"], [-2.25, 3.0])
+    # without decimal=',' the cell is refused with the fix
+    with pytest.raises(InputError, match=r"'0,1' is not a number \(a decimal comma\? pass decimal=','\)"):
+        read_csv(io.StringIO(text), delimiter=delimiter)
+    # unquoted decimal commas in a comma-separated file cannot be read: the message says how to fix it
+    with pytest.raises(InputError, match=r"4 fields where the header has 2.*pass decimal=',' and quote them"):
+        read_csv(io.StringIO("t,y\n0,1,1,5\n"), delimiter=delimiter)
+
+
+def test_from_csv_comma_delimiter_with_quoted_decimal_commas():
+    r = signals.prbs(4, periods=2)
+    rows = [f'"{0.1 * k:.1f}","{a:g}","{b:g}"'.replace(".", ",") for k, (a, b) in enumerate(zip(r, np.roll(r, 1)))]
+    e = Experiment.from_csv(io.StringIO("\n".join(["t,r,y"] + rows)), time="t", period=15, decimal=",")
+    np.testing.assert_array_equal(e.r, r)
+    assert e.Ts == 0.1
+
+
 def test_read_csv_text_columns_can_be_left_out():
     d = read_csv(io.StringIO("t,status,y\n0,OK,1\n1,FAULT,2\n"), columns=["t", "y"])
     assert list(d) == ["t", "y"]
@@ -97,8 +122,9 @@ def test_read_csv_argument_errors(tmp_path):
         read_csv(tmp_path / "missing.csv")
     with pytest.raises(InputError, match="decimal"):
         read_csv(io.StringIO("a\n1\n"), decimal=";")
-    with pytest.raises(InputError, match="both ','"):
-        read_csv(io.StringIO("a\n1\n"), delimiter=",", decimal=",")
+    with pytest.raises(InputError, match=r"delimiter=',' and decimal=',', every number with a decimal comma must be "
+                                         r"quoted"):
+        read_csv(io.StringIO("a,b\n1,5,2\n"), delimiter=",", decimal=",")
     with pytest.raises(InputError, match="one character"):
         read_csv(io.StringIO("a\n1\n"), delimiter=";;")
     with pytest.raises(InputError, match=r"has no column 'Y'.*Did you mean 'y'"):
@@ -283,7 +309,11 @@ def test_no_transient_warning_in_steady_state_or_with_few_periods():
 def test_experiment_checks_still_apply():
     cols = table()
     cols["r"] = np.ones_like(cols["r"])
-    with pytest.raises(InputError, match="constant"):
+    with pytest.raises(InputError, match="`r` is constant"):
+        load(csv_text(cols), period=P)
+    load(csv_text(cols))                             # non-periodic: a step from rest
+    cols["r"] = np.zeros_like(cols["r"])
+    with pytest.raises(InputError, match="`r` is identically zero"):
         load(csv_text(cols))
 
 
