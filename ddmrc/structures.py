@@ -8,14 +8,43 @@ where ``m`` counts the integrators (poles at q = 1) that every basis function ca
 the integrators apart lets ddmrc cancel them exactly against the zeros of ``1 - M`` at 1
 (T §2.4.1, remark; T §3.2), so that terms such as ``K(rho)(1 - M)`` are evaluated as the stable
 filters they are, also at DC, instead of dividing zero by zero.
+
+``d`` is stable or has poles on the unit circle other than 1 (e.g. ``z = -1``, as in the test basis
+of PythonVRFT): such a basis can be filtered from rest, but its frequency response is infinite at
+the angle of the pole, and ddmrc refuses to evaluate it there (periodic steady-state filtering on a
+DFT grid that contains the angle, a constraint frequency on it) instead of returning ``inf``.
+
+Parameter order.  ``rho`` follows the order of the basis functions: :func:`integral` and
+:func:`fixed` list the numerator coefficients in increasing powers of ``q^-1``, so ``integral(1)``
+is ``[1/(1 - q^-1), q^-1/(1 - q^-1)] = [z/(z-1), 1/(z-1)]``, the order of pyvrft's PI basis and of
+PythonVRFT's example 4; PythonVRFT's examples 1-3 list the PI basis the other way round,
+``[1/(z-1), z/(z-1)]`` (their ``theta = [-1.08, 1.2]`` is ``rho = [1.2, -1.08]`` of ``integral(1)``).
+To keep a peer's order, give its list of transfer functions to :func:`from_basis`.
 """
 
 import numpy as np
+from numpy.polynomial import polynomial as _P
 
-from .exceptions import InputError
-from .systems import _polyval_q, _trim, polymul, qcoeffs, qtf, remove_unit_roots, unit_root_multiplicity
+from .exceptions import InputError, InputTypeError
+from .systems import _polyval_q, _trim, as_tf, polymul, qcoeffs, qtf, remove_unit_roots, unit_root_multiplicity
 
-__all__ = ["Structure", "fir", "laguerre", "integral", "fixed", "pid"]
+__all__ = ["Structure", "fir", "laguerre", "integral", "fixed", "pid", "from_basis"]
+
+_UNIT_TOL = 1e-6          # a pole within this distance of the unit circle is on it
+_HIT_TOL = 1e-6           # a frequency e^{jw} within this distance of such a pole is at the pole
+
+
+def _check_rho(rho, n):
+    """The checked parameter vector of a structure with ``n`` parameters."""
+    rho = np.asarray(rho, dtype=float).ravel()
+    if rho.size != n:
+        raise InputError(f"`rho` has {rho.size} entries; this structure has {n} parameters.")
+    bad = np.flatnonzero(~np.isfinite(rho))
+    if bad.size:
+        raise InputError(f"`rho` contains NaN or inf (entries {bad[:5].tolist()}): K(rho) is undefined. A tuning "
+                         "result with such parameters comes from a failed design (e.g. data that do not determine "
+                         "the parameters, or signals scaled to overflow); check the data, or give finite values.")
+    return rho
 
 
 class Structure:
@@ -26,7 +55,8 @@ class Structure:
     nums : array_like, shape (n_params, L)
         Numerators ``n_i`` in powers of q^-1 over the common denominator.
     den : array_like
-        Common denominator ``d`` (stable, without the integrators).
+        Common denominator ``d`` without the integrators: stable, or with poles on the unit
+        circle other than 1 (see the module docstring).
     n_int : int
         Number of integrators ``(1 - q^-1)`` in every basis function.
     Ts : float
@@ -40,15 +70,19 @@ class Structure:
     Raises
     ------
     InputError
-        If ``nums`` is not a finite 2-D array, ``den[0] = 0`` or ``den`` is unstable.
+        If ``nums`` is not a finite 2-D array, ``den[0] = 0``, ``den`` has a pole outside the unit
+        circle or a root at 1 (those belong in ``n_int``).
 
     Notes
     -----
     The controller of T (2.7), ``K(q^-1, rho) = beta^T(q^-1) rho``, with the basis (2.8) written as
     ``beta_i = n_i / (d (1 - q^-1)^n_int)``.  T §2.1 requires stable basis functions but allows
     integrators when ``M`` is chosen accordingly (§2.4.1, remark; §3.2); keeping them apart lets
-    ddmrc cancel them exactly against the zeros of ``1 - M`` at 1.  Build structures with
-    :func:`fir`, :func:`laguerre`, :func:`integral`, :func:`fixed` or :func:`pid`.
+    ddmrc cancel them exactly against the zeros of ``1 - M`` at 1.  Other poles on the unit circle
+    are not in T: they are accepted for the peers' bases (see the module docstring), and refused
+    wherever a frequency response at their angle would be needed.  Build structures with
+    :func:`fir`, :func:`laguerre`, :func:`integral`, :func:`fixed`, :func:`pid` or
+    :func:`from_basis`.
     """
 
     def __init__(self, nums, den=(1.0,), n_int=0, Ts=1.0, name="custom", fir_delay=None, _laguerre=None):
@@ -63,9 +97,17 @@ class Structure:
         # a Laguerre basis has its poles at the (checked) pole: np.roots of (1 - a q^-1)^n scatters them far
         # outside the unit circle for n >~ 18
         r = np.roots(den) if den.size > 1 and _laguerre is None else np.zeros(0)
-        if r.size and np.any(np.abs(r) >= 1):
-            raise InputError("the common denominator `den` must be stable; put integrators in `n_int` "
-                             "(other unstable controller poles are not supported).")
+        if r.size and np.any(np.abs(r) > 1 + _UNIT_TOL):
+            raise InputError(f"the common denominator `den` has poles outside the unit circle "
+                             f"({np.round(r[np.abs(r) > 1 + _UNIT_TOL], 4).tolist()}): every K(rho) would be "
+                             "unstable. Give a stable denominator (poles on the unit circle are allowed; put "
+                             "integrators, poles at 1, in `n_int`).")
+        on = np.abs(np.abs(r) - 1) <= _UNIT_TOL
+        if np.any(on & (np.abs(r - 1) <= _UNIT_TOL)):
+            raise InputError("the common denominator `den` has a root at 1: put integrators in `n_int` (ddmrc "
+                             "cancels them against the zeros of 1 - M at 1), or build the structure with "
+                             "ddmrc.structures.fixed or from_basis, which do it for you.")
+        self._unit_poles = r[on]
         self.nums = nums / den[0]
         self.den = den / den[0]
         self.n_int = int(n_int)
@@ -111,11 +153,9 @@ class Structure:
         Raises
         ------
         InputError
-            If ``rho`` has the wrong length.
+            If ``rho`` has the wrong length or contains NaN or inf.
         """
-        rho = np.asarray(rho, dtype=float).ravel()
-        if rho.size != self.n_params:
-            raise InputError(f"`rho` has {rho.size} entries; this structure has {self.n_params} parameters.")
+        rho = _check_rho(rho, self.n_params)
         return qtf(rho @ self.nums, self._full_den(), self.Ts if Ts is None else Ts)
 
     def realization(self, rho, Ts=None):
@@ -143,7 +183,7 @@ class Structure:
         Raises
         ------
         InputError
-            If ``rho`` has the wrong length.
+            If ``rho`` has the wrong length or contains NaN or inf.
 
         Notes
         -----
@@ -152,9 +192,7 @@ class Structure:
         """
         import control
 
-        rho = np.asarray(rho, dtype=float).ravel()
-        if rho.size != self.n_params:
-            raise InputError(f"`rho` has {rho.size} entries; this structure has {self.n_params} parameters.")
+        rho = _check_rho(rho, self.n_params)
         Ts = self.Ts if Ts is None else Ts
         if self._laguerre is None:
             return control.tf2ss(self.controller(rho, Ts))
@@ -204,8 +242,14 @@ class Structure:
         -------
         ndarray of complex, shape (n_params, len(w))
             The responses; infinite at DC when the structure has integrators.
+
+        Raises
+        ------
+        InputError
+            If a frequency is at the angle of a pole on the unit circle other than 1.
         """
         w = np.atleast_1d(np.asarray(w, dtype=float))
+        self._check_unit_poles(w, "beta(e^{jw})")
         if self._laguerre is not None:
             return self._laguerre_resp(w)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -213,6 +257,21 @@ class Structure:
             out = self._num_resp(w)
             out /= d                                # in place: the array can be n_params x n_freq large
             return out
+
+    def _check_unit_poles(self, w, what):
+        """Refuse frequencies at the angle of a pole on the unit circle other than 1 (infinite response)."""
+        if not self._unit_poles.size or not w.size:
+            return
+        dist = np.abs(np.exp(1j * w)[:, None] - self._unit_poles[None, :])
+        hit = np.flatnonzero(dist.min(axis=1) <= _HIT_TOL)
+        if hit.size:
+            ang = sorted({round(abs(float(np.angle(p))), 6) for p in self._unit_poles})
+            raise InputError(
+                f"the controller structure has poles on the unit circle at the angles {ang} rad/sample, so "
+                f"{what} is infinite at w = {float(w[hit[0]]):.6g} rad/sample ({hit.size} of the {w.size} frequencies "
+                "asked for). Leave those frequencies out (give `frequencies` off the poles; for periodic "
+                "steady-state filtering, where the DFT grid 2 pi k/N contains w = pi for even N, filter from rest "
+                "with cyclic=False), or use a basis without poles on the unit circle.")
 
     def _laguerre_resp(self, w):
         """Basis responses of a Laguerre structure, from the factors (exact at any order)."""
@@ -284,7 +343,8 @@ class Structure:
         Raises
         ------
         InputError
-            If ``F`` has fewer zeros at 1 than the structure has integrators.
+            If ``F`` has fewer zeros at 1 than the structure has integrators, or a frequency is at
+            the angle of a pole on the unit circle other than 1.
 
         Notes
         -----
@@ -293,6 +353,7 @@ class Structure:
         """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         fred = self._reduce_filter(fnum, name)
+        self._check_unit_poles(w, f"beta(e^{{jw}}) ({name})")
         if self._laguerre is not None:
             out = self._laguerre_resp(w)
             out *= _polyval_q(fred, w) / _polyval_q(fden, w)
@@ -444,6 +505,18 @@ def integral(order, Ts=1.0):
     -----
     T §3.6.2 uses ``integral(5)`` on the flexible transmission system; the reference model has
     unit static gain, so ``1 - M`` has the zero at 1 that the integrator needs (Lemma 3.1, §3.2).
+
+    Parameter order: ``rho_i`` multiplies ``q^-i / (1 - q^-1)``, so ``integral(1)`` is the PI basis
+    ``[z/(z-1), 1/(z-1)]``, as in pyvrft's examples and tests (``p = [0.2, -0.18]`` is
+    ``0.2 z/(z-1) - 0.18/(z-1)``) and PythonVRFT's example 4, but reversed with respect to
+    PythonVRFT's examples 1-3 (``[1/(z-1), z/(z-1)]``: their ``theta = [-1.08, 1.2]`` is
+    ``rho = [1.2, -1.08]`` here).  :func:`from_basis` keeps any order a list gives.
+
+    Examples
+    --------
+    >>> from ddmrc.systems import qcoeffs
+    >>> qcoeffs(integral(1).controller([1.2, -1.08]))      # (1.2 - 1.08 q^-1)/(1 - q^-1)
+    (array([ 1.2 , -1.08]), array([ 1., -1.]))
     """
     if int(order) != order or order < 0:
         raise InputError(f"`order` must be a non-negative integer, got {order!r}.")
@@ -514,8 +587,10 @@ def fixed(num_fixed, den_fixed, order, Ts=1.0):
     """Free FIR numerator of order ``order`` times a fixed factor ``num_fixed/den_fixed``.
 
     ``K(rho) = (rho_0 + ... + rho_order q^-order) num_fixed(q^-1) / den_fixed(q^-1)``.  Roots of
-    ``den_fixed`` at 1 become integrators.  Complex-conjugate factors can be given as real
-    polynomials, e.g. ``(1 - z q^-1)(1 - z* q^-1) = 1 - 2 Re(z) q^-1 + |z|^2 q^-2``.
+    ``den_fixed`` at 1 become integrators; other roots on the unit circle (e.g. ``1 + q^-1``, a pole
+    at ``z = -1``) stay in the denominator (see the module docstring).  Complex-conjugate factors can
+    be given as real polynomials, e.g. ``(1 - z q^-1)(1 - z* q^-1) = 1 - 2 Re(z) q^-1 + |z|^2 q^-2``.
+    ``rho_i`` multiplies ``q^-i`` times the fixed factor.
 
     Parameters
     ----------
@@ -534,8 +609,8 @@ def fixed(num_fixed, den_fixed, order, Ts=1.0):
     Raises
     ------
     InputError
-        If ``order`` is not a non-negative integer, or the fixed denominator has unstable roots
-        other than at 1.
+        If ``order`` is not a non-negative integer, or the fixed denominator has roots outside the
+        unit circle.
 
     Notes
     -----
@@ -606,5 +681,121 @@ def pid(Ts, Tf=0.0, terms="pid"):
     return Structure(nums, den, 1 if has_i else 0, Ts, name=f"{terms.upper()} (Tf={Tf})")
 
 
-def _coeffs_of(sys):
-    return qcoeffs(sys)
+def _divides(p, q, tol=1e-9):
+    """Quotient ``q / p`` of q^-1 polynomials if ``p`` divides ``q`` (to ``tol``), else None."""
+    quo, rem = _P.polydiv(np.asarray(q, dtype=float), np.asarray(p, dtype=float))
+    if rem.size and np.abs(rem).max() > tol * max(1.0, np.abs(q).max()):
+        return None
+    return _trim(quo)
+
+
+def _lcm(a, b):
+    """Least common multiple of two monic q^-1 polynomials, from their roots (poles) matched with multiplicity."""
+    ra, rb = list(np.roots(a)), np.roots(b)
+    used = np.zeros(len(ra), bool)
+    extra = []
+    for p in rb:
+        d = np.array([abs(p - x) if not u else np.inf for x, u in zip(ra, used)]) if ra else np.zeros(0)
+        if d.size and d.min() <= 1e-6 * max(1.0, abs(p)):
+            used[int(np.argmin(d))] = True
+        else:
+            extra.append(p)
+    roots = np.array(ra + extra, dtype=complex)
+    for target in (1.0, -1.0):                   # keep the roots that matter most exact
+        roots[np.abs(roots - target) <= 1e-6] = target
+    return np.real(np.poly(roots))
+
+
+def from_basis(basis, Ts=None, name=None):
+    """Structure from a list of basis transfer functions ``[beta_0, beta_1, ...]``, in that order.
+
+    ``K(rho) = rho_0 beta_0 + rho_1 beta_1 + ...`` with ``rho`` in the order of the list, as the VRFT
+    libraries PythonVRFT (``control=[...]``) and pyvrft (``C=[[...]]``, one SISO channel) give
+    their bases.  The basis functions may share a denominator or not: ddmrc builds their least
+    common denominator (poles matched with multiplicity), takes its roots at 1 as integrators, and
+    keeps other poles on the unit circle (such as PythonVRFT's ``z/(z+1)``) in the denominator.
+
+    Parameters
+    ----------
+    basis : sequence
+        The basis functions: discrete :class:`control.TransferFunction` (or anything
+        :func:`ddmrc.systems.as_tf` accepts, e.g. ``(num, den)`` pairs of q^-1 coefficients),
+        proper, with poles inside or on the unit circle, all with the same sampling time.
+    Ts : float, optional
+        Sampling time; default: that of the transfer functions (1.0 if none has one).
+    name : str, optional
+        Short description; default ``"basis of n functions"``.
+
+    Returns
+    -------
+    Structure
+        The structure, ``structure.basis(i)`` equal to ``basis[i]``.
+
+    Raises
+    ------
+    InputError
+        If the list is empty, a basis function is zero, not proper (not causal), has a pole outside
+        the unit circle or another sampling time.
+    InputTypeError
+        If ``basis`` is not a sequence of systems.
+
+    Notes
+    -----
+    The linear parameterisation of T (2.7)-(2.8), ``K = beta^T rho``, with the basis given as its
+    list of transfer functions.  T §2.1 asks for stable basis functions (integrators allowed as in
+    §3.2); poles on the unit circle other than 1 are not in T (PythonVRFT's unit test uses one).
+
+    Examples
+    --------
+    >>> import control
+    >>> s = from_basis([control.tf([1], [1, -1], 1), control.tf([1, 0], [1, -1], 1)])   # [1/(z-1), z/(z-1)]
+    >>> s.n_params, s.n_int
+    (2, 1)
+    >>> qcoeffs(s.controller([-1.08, 1.2]))                 # -1.08/(z-1) + 1.2 z/(z-1)
+    (array([ 1.2 , -1.08]), array([ 1., -1.]))
+    """
+    import control
+
+    if isinstance(basis, (control.TransferFunction, control.StateSpace)) or not hasattr(basis, "__len__"):
+        raise InputTypeError(f"`basis` must be a list of transfer functions, got {type(basis).__name__}; wrap a "
+                             "single one in a list.")
+    items = list(basis)
+    if not items:
+        raise InputError("`basis` is empty: give at least one basis function.")
+    if Ts is None:
+        dts = [b.dt for b in items if isinstance(b, control.LTI) and b.dt not in (None, True, False, 0)]
+        Ts = float(dts[0]) if dts else 1.0
+    elif not np.isfinite(Ts) or Ts <= 0:
+        raise InputError(f"`Ts` must be a positive sampling time, got {Ts!r}.")
+    nums, dens = [], []
+    for i, b in enumerate(items):
+        nm = f"basis[{i}]"
+        try:
+            bn, bd = qcoeffs(as_tf(b, Ts, nm))
+        except InputError as exc:
+            raise InputError(f"`{nm}`: {exc}") from None
+        if not np.any(bn):
+            raise InputError(f"`{nm}` is zero: a zero basis function leaves its parameter undetermined; drop it.")
+        r = np.roots(bd) if bd.size > 1 else np.zeros(0)
+        if np.any(np.abs(r) > 1 + _UNIT_TOL):
+            raise InputError(f"`{nm}` has poles outside the unit circle ({np.round(r[np.abs(r) > 1], 4).tolist()}): "
+                             "every controller that uses it would be unstable. Give basis functions with poles "
+                             "inside or on the unit circle.")
+        nums.append(bn)
+        dens.append(bd)
+    den = dens[0]
+    for d in dens[1:]:
+        if _divides(d, den) is not None:
+            continue
+        den = d if _divides(den, d) is not None else _lcm(den, d)
+    rows = []
+    for i, (bn, bd) in enumerate(zip(nums, dens)):
+        cof = _divides(bd, den, tol=1e-7)
+        if cof is None:                          # cannot happen for an exact LCM; guards against rounding
+            raise InputError(f"could not put `basis[{i}]` over the common denominator {np.round(den, 6).tolist()}; "
+                             "give the basis functions with a shared denominator.")
+        rows.append(np.convolve(bn, cof))
+    L = max(r.size for r in rows)
+    mat = np.array([np.pad(r, (0, L - r.size)) for r in rows])
+    m = unit_root_multiplicity(den)
+    return Structure(mat, remove_unit_roots(den, m), m, Ts, name=name or f"basis of {len(items)} functions")

@@ -201,3 +201,85 @@ def test_custom_structure_and_repr():
 def test_bad_input(make, match):
     with pytest.raises(InputError, match=match):
         make()
+
+
+# --- a basis given as a list of transfer functions (issue 15) ----------------------------------------
+
+W_OFF_PI = np.linspace(0.01, 3.0, 41)          # off DC and off w = pi (a pole at z = -1 is infinite there)
+
+BASES = {
+    # PythonVRFT's test basis: z^-1, z^-2, z^-3 and z/(z + 1), a pole on the unit circle at -1
+    "pythonvrft_test": [ddmrc.qtf([0, 1], [1], 1), ddmrc.qtf([0, 0, 1], [1], 1), ddmrc.qtf([0, 0, 0, 1], [1], 1),
+                        ddmrc.qtf([1], [1, 1], 1)],
+    # PythonVRFT's PI basis, in its order [1/(z-1), z/(z-1)]: one shared denominator with an integrator
+    "pi_reversed": [ddmrc.qtf([0, 1], [1, -1], 1), ddmrc.qtf([1], [1, -1], 1)],
+    # different denominators: an integrator, a stable pole, the two together and a complex pair
+    "mixed": [ddmrc.qtf([1], [1, -1], 1), ddmrc.qtf([0, 1], [1, -0.5], 1), ddmrc.qtf([1, 0.3], [1, -1.5, 0.5], 1),
+              ddmrc.qtf([0, 1], [1, -1.2, 0.72], 1)],
+}
+
+
+def systems_q(K):
+    """All q^-1 coefficients of a transfer function, numerator then denominator."""
+    return np.concatenate(ddmrc.systems.qcoeffs(K))
+
+
+@pytest.mark.parametrize("name", BASES)
+def test_from_basis_keeps_each_function_and_its_order(name, rng):
+    basis = BASES[name]
+    s = structures.from_basis(basis)
+    assert s.n_params == len(basis)
+    for i, b in enumerate(basis):
+        np.testing.assert_allclose(s.freqresp(W_OFF_PI)[i], tf_response(b, W_OFF_PI), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(tf_response(s.basis(i), W_OFF_PI), tf_response(b, W_OFF_PI), rtol=1e-9)
+    rho = _rho(s)
+    np.testing.assert_allclose(tf_response(s.controller(rho), W_OFF_PI),
+                               sum(r * tf_response(b, W_OFF_PI) for r, b in zip(rho, basis)), rtol=1e-9)
+    x = rng.standard_normal(200)
+    out = s.filter(x)
+    for i, b in enumerate(basis):
+        np.testing.assert_allclose(out[i], lfilter_tf(b, x), atol=1e-8)
+
+
+def test_from_basis_denominators_and_integrators():
+    s = structures.from_basis(BASES["mixed"])
+    assert s.n_int == 1                               # (1 - q^-1) once, shared by the first and third functions
+    np.testing.assert_allclose(s.den, np.convolve([1, -0.5], [1, -1.2, 0.72]), atol=1e-12)
+    p = structures.from_basis(BASES["pythonvrft_test"])
+    assert p.n_int == 0
+    np.testing.assert_allclose(p.den, [1.0, 1.0])
+    pi = structures.from_basis(BASES["pi_reversed"])
+    np.testing.assert_allclose(pi.nums, [[0.0, 1.0], [1.0, 0.0]])     # rho = [theta_{1/(z-1)}, theta_{z/(z-1)}]
+    np.testing.assert_allclose(systems_q(pi.controller([-1.08, 1.2])), systems_q(structures.integral(1).controller(
+        [1.2, -1.08])))
+    # the sampling time comes from the transfer functions
+    assert structures.from_basis([ddmrc.qtf([1], [1, -1], 0.01)]).Ts == 0.01
+
+
+def test_pole_on_the_unit_circle_is_refused_where_infinite():
+    s = structures.from_basis(BASES["pythonvrft_test"])
+    for call in (lambda: s.freqresp([0.5, np.pi]), lambda: s.freqresp_times([np.pi], [1.0, -0.5], [1.0])):
+        with pytest.raises(InputError, match=r"poles on the unit circle at the angles \[3.141593\].*cyclic=False"):
+            call()
+    assert np.all(np.isfinite(s.freqresp(W_OFF_PI)))
+    f = structures.fixed([1.0], [1.0, 1.0], 1)         # a fixed factor 1/(1 + q^-1) is now accepted
+    assert f.n_int == 0 and f.n_params == 2
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: structures.from_basis([]), "empty"),
+    (lambda: structures.from_basis(ddmrc.qtf([1], [1, -1], 1)), "list"),
+    (lambda: structures.from_basis([ddmrc.qtf([0], [1], 1)]), r"`basis\[0\]` is zero"),
+    (lambda: structures.from_basis([ddmrc.qtf([1], [1], 1), ddmrc.qtf([1], [1, -1.5], 1)]),
+     r"`basis\[1\]` has poles outside"),
+    (lambda: structures.from_basis([ddmrc.qtf([1], [1], 0.1), ddmrc.qtf([1], [1], 0.2)]), r"`basis\[1\]`.*dt=0.2"),
+    (lambda: structures.from_basis([ddmrc.qtf([1], [1], 1)], Ts=-1), "`Ts`"),
+    (lambda: structures.from_basis(["z"]), r"basis\[0\]"),
+    (lambda: structures.Structure([[1.0]], den=[1.0, -1.0]), "root at 1.*n_int"),
+    (lambda: structures.Structure([[1.0]], den=[1.0, 1.0001]), "outside the unit circle"),
+    (lambda: structures.fir(1).controller([1.0, np.nan]), r"`rho` contains NaN or inf \(entries \[1\]\)"),
+    (lambda: structures.laguerre(3, 0.5).realization([np.inf, 0, 0]), "`rho` contains NaN or inf"),
+])
+def test_bad_basis_and_parameters(make, match):
+    with pytest.raises((InputError, ddmrc.InputTypeError), match=match):
+        make()
