@@ -88,7 +88,7 @@ from .stability import stability_constraint
 from .structures import Structure
 from .systems import _polyval_q, _roots_q, as_tf, check_model, one_minus, qcoeffs, qtf, remove_unit_roots
 
-__all__ = ["BJResult", "box_jenkins", "pem", "inverse_controller"]
+__all__ = ["BJResult", "box_jenkins", "oe", "pem", "inverse_controller"]
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -629,6 +629,66 @@ def box_jenkins(u, y, nb, nf, nc, nd, nk=0, *, fixed=None, init=None, max_nfev=2
     b, f = part.polys(fit.theta)
     return BJResult(b=b, f=f, c=fit.C, d=fit.D, nk=nk, loss=fit.loss, converged=fit.converged, nfev=fit.nfev,
                     njev=fit.njev, message=fit.message, cov=fit.cov, free=free, init=init_used, time=fit.time)
+
+
+def oe(u, y, nb, nf, nk=0, *, fixed=None, init=None, max_nfev=200, tol=1e-10):
+    """Output-error prediction-error fit ``y = B/F q^-nk u + e``: :func:`box_jenkins` with ``nc = nd = 0``.
+
+    MATLAB's ``oe(data, [nb nf nk])``: the Box-Jenkins fit without a noise model (``C = D = 1``), so the
+    prediction error is the simulation error ``y - B/F q^-nk u``.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output, same length.
+    nb : int
+        Number of ``B`` coefficients (>= 1).
+    nf : int
+        Order of ``F`` (>= 0).
+    nk : int
+        Input delay in samples (>= 0).
+    fixed, init : dict or BJResult, optional
+        As in :func:`box_jenkins`, with the keys ``"b"`` and ``"f"`` only.
+    max_nfev : int
+        Largest number of residual evaluations.
+    tol : float
+        ``ftol = xtol = gtol`` of the solver.
+
+    Returns
+    -------
+    BJResult
+        With ``c = d = [1]``.
+
+    Raises
+    ------
+    InputError
+        As :func:`box_jenkins`; also for ``"c"`` or ``"d"`` in ``fixed`` or ``init``.
+    InputTypeError
+        ``fixed`` or ``init`` not a dict.
+
+    Notes
+    -----
+    The output-error structure of T §2.3.2 ("the PEM estimate with a fixed noise model, i.e. the output
+    error structure with H = 1"), here for a plant model; T (2.23) is its controller counterpart.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy.signal import lfilter
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal(2000)
+    >>> y = lfilter([0, 0.6, 0.3], [1, -1.3, 0.6], u) + 0.2 * rng.standard_normal(2000)
+    >>> fit = oe(u, y, nb=2, nf=2, nk=1)
+    >>> np.round(fit.f, 1), fit.c, fit.d
+    (array([ 1. , -1.3,  0.6]), array([1.]), array([1.]))
+    """
+    if isinstance(init, BJResult):
+        init = {"b": init.b[init.nk:], "f": init.f}
+    for arg, name in ((fixed, "fixed"), (init, "init")):
+        if isinstance(arg, dict) and set(arg) & {"c", "d"}:
+            raise InputError(f"`{name}` has the keys {sorted(set(arg) & {'c', 'd'})}: an output-error model has no "
+                             "noise model (C = D = 1); give 'b' and 'f' only, or use box_jenkins.")
+    return box_jenkins(u, y, nb, nf, 0, 0, nk, fixed=fixed, init=init, max_nfev=max_nfev, tol=tol)
 
 
 def _signal(x, name):

@@ -6,7 +6,7 @@ from scipy.signal import lfilter
 
 import ddmrc
 from ddmrc import Experiment, InputError, InputTypeError, plants, signals, structures
-from ddmrc.identification import BJResult, box_jenkins, inverse_controller, pem
+from ddmrc.identification import BJResult, box_jenkins, inverse_controller, oe, pem
 from ddmrc.systems import closed_loop, qcoeffs, qtf
 
 RHO0 = np.array([0.2045, -0.2715, 0.2931, -0.2396, 0.1643, 0.0084])
@@ -86,6 +86,22 @@ def test_box_jenkins_bad_input(rng):
         box_jenkins(u, y, 2, 2, 1, 1, init={"b": [1, 0], "f": [1, -2.5, 1.5]})
     with pytest.raises(InputError, match="NaN"):
         box_jenkins(np.full(300, np.nan), y, 2, 2, 1, 1)
+
+
+def test_oe_is_box_jenkins_without_noise_model(rng):
+    """oe(u, y, nb, nf, nk) is box_jenkins(u, y, nb, nf, 0, 0, nk) (MATLAB's oe orders), and recovers an OE plant."""
+    u, y, theta = bj_data(3000, rng, f=(1, -0.7), c=(1,), d=(1,))
+    fit = oe(u, y, 2, 1, 1)
+    ref = box_jenkins(u, y, 2, 1, 0, 0, 1)
+    np.testing.assert_array_equal(fit.params, ref.params)
+    assert fit.loss == ref.loss and fit.c.tolist() == [1.0] and fit.d.tolist() == [1.0] and fit.converged
+    std = np.sqrt(np.diag(fit.cov))
+    assert np.all(np.abs(fit.params - theta) < 5 * std)
+    fixed = oe(u, y, 2, 1, 1, fixed={"f": [-0.7]}, init=ref)
+    assert fixed.f.tolist() == [1.0, -0.7] and fixed.free.tolist() == [True, True, False]
+    for arg in ("fixed", "init"):
+        with pytest.raises(InputError, match=f"`{arg}` has the keys \\['c'\\].*no noise model"):
+            oe(u, y, 2, 1, 1, **{arg: {"c": [0.5]}})
 
 
 # ------------------------------------------------------------------------------------------------ Case C1, T §5.2.2
