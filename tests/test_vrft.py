@@ -18,10 +18,12 @@ import warnings
 
 import numpy as np
 import pytest
+from scipy.signal import lfilter
 
 import ddmrc
 from ddmrc import Experiment, InputError, InputTypeError, plants, signals, structures, systems
 from ddmrc.plants import benchmarks
+from ddmrc.vrft import vrft_problem
 
 # an ideal controller inside the integral structure: G = 0.3 q^-1 / (1 - 0.7 q^-1),
 # K* = (0.8 - 0.5 q^-1) / (1 - q^-1); the closed loop M = K* G / (1 + K* G) has its poles at
@@ -73,7 +75,8 @@ def test_user_filter_does_not_change_ideal_solution():
     # with K* in the structure the error vanishes at rho*, whatever the filter L
     exp = _ideal_data("periodic")
     L = ddmrc.qtf([1, -0.3], [1, 0.5], 1)
-    np.testing.assert_allclose(ddmrc.vrft(exp, M1, structures.integral(1), L=L).rho, RHO_STAR, atol=1e-8)
+    np.testing.assert_allclose(ddmrc.vrft(exp, M1, structures.integral(1), L=L, L_convention="ddmrc").rho, RHO_STAR,
+                               atol=1e-8)
 
 
 def test_cyclic_and_from_rest_filtering_differ_by_a_transient():
@@ -273,6 +276,249 @@ def test_pyvrft_cross_check(ft_rest, case, filt):
     p = np.asarray(p, dtype=float).ravel()
     e = Experiment(r, y)
     e2 = None if yiv is y else Experiment(r, yiv)
-    ours = ddmrc.vrft(e, M, K, L=Ld, instrument_experiment=e2, cyclic=False).rho
+    ours = ddmrc.vrft(e, M, K, L=Ld, L_convention="ddmrc", instrument_experiment=e2, cyclic=False).rho
     assert p.size == K.n_params
     np.testing.assert_allclose(ours, p, rtol=1e-9, atol=1e-11)
+
+
+# --- the prefilter's two conventions (issue 15) ----------------------------------------------------
+
+def _rest_data(G, N=300, noise=0.05, seed=0, zero_first=0):
+    """White input from rest through ``G``, output noise; the first ``zero_first`` samples of y set to 0."""
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal(N)
+    y = systems.lsim(G, u) + noise * rng.standard_normal(N)
+    y[:zero_first] = 0.0
+    return u, y
+
+
+# M = q^-2 (0.3 + 0.1 q^-1)/(1 - 0.9 q^-1 + 0.3 q^-2): relative degree 2, a zero at -1/3 (minimum phase), M(1) = 1
+M_D2 = ddmrc.qtf([0, 0, 0.3, 0.1], [1, -0.9, 0.3], 1)
+G_D2 = ddmrc.qtf([0, 0, 0.4, 0.2], [1, -0.7], 1)                # two samples of delay
+BASIS_D2 = [ddmrc.qtf([1], [1, -1], 1), ddmrc.qtf([0, 1], [1, -1], 1), ddmrc.qtf([0, 1], [1, 0.5], 1)]
+L_C = ddmrc.qtf([0.25], [1, -0.75], 1)                           # pyvrft's SISO example filter (in z: 0.25/(z - 0.75))
+
+
+def _campi_literal(u, y, M, L, basis, prefilter_first):
+    """Campi et al.'s VRFT written out: virtual reference r(t) = M^-1 y(t) for t = 0..N-1-d, e = r - y, regressors
+    L beta_i e (or beta_i e of the prefiltered data), target L u; least squares.  Independent of ddmrc.vrft."""
+    from helpers import lfilter_tf
+    mn, md = systems.qcoeffs(M)
+    d = int(np.flatnonzero(mn)[0])
+    m0 = mn[d:]
+    N = u.size
+    if prefilter_first:                                  # PythonVRFT: filter the data, then invert M
+        u, y = lfilter_tf(L, u), lfilter_tf(L, y)
+    r = lfilter(md, m0, y)[d:]                           # m0(q^-1) r(t) = md(q^-1) y(t + d)
+    e = r - y[:N - d]
+    if prefilter_first:
+        phi = np.array([lfilter_tf(b, e) for b in basis]).T
+        target = u[:N - d]
+    else:                                                # pyvrft: invert M, then filter
+        phi = np.array([lfilter_tf(L, lfilter_tf(b, e)) for b in basis]).T
+        target = lfilter_tf(L, u)[:N - d]
+    rho = np.linalg.lstsq(phi, target, rcond=None)[0]
+    res = target - phi @ rho
+    return rho, res @ res / res.size
+
+
+@pytest.mark.parametrize("edges, first", [("virtual-reference", False), ("prefiltered-virtual-reference", True)])
+def test_campi_convention_is_campis_criterion(edges, first):
+    """L_convention='campi' with the peers' edges is Campi's VRFT written out, parameters and mean loss, also on
+    noisy data whose first samples are not zero (where the edge handling matters)."""
+    u, y = _rest_data(G_D2, noise=0.1)
+    assert abs(y[0]) > 1e-3 and abs(y[1]) > 1e-3
+    want, loss = _campi_literal(u, y, M_D2, L_C, BASIS_D2, first)
+    K = structures.from_basis(BASIS_D2)
+    res = ddmrc.vrft(Experiment(u, y), M_D2, K, L=L_C, L_convention="campi", edges=edges)
+    np.testing.assert_allclose(res.rho, want, rtol=1e-9, atol=1e-11)
+    assert res.info["n_samples"] == u.size - 2
+    np.testing.assert_allclose(res.info["loss"], loss, rtol=1e-9)
+    # the default edges (rest before t = 0, all N samples) give another answer on these data
+    rest = ddmrc.vrft(Experiment(u, y), M_D2, K, L=L_C, L_convention="campi").rho
+    assert np.abs(rest - want).max() > 1e-4
+
+
+def test_edges_agree_when_the_first_samples_are_zero():
+    """With y(0..d-1) = 0 (data from rest through a plant with d samples of delay) the three edge handlings give the
+    same parameters (the peers drop only samples that are zero)."""
+    u, y = _rest_data(G_D2, noise=0.1, zero_first=2)
+    K = structures.from_basis(BASIS_D2)
+    out = {e: ddmrc.vrft(Experiment(u, y), M_D2, K, L=L_C, L_convention="campi", edges=e)
+           for e in ("rest", "virtual-reference", "prefiltered-virtual-reference")}
+    for e in out:
+        np.testing.assert_allclose(out[e].rho, out["rest"].rho, rtol=1e-9, atol=1e-11)
+    # the sums of squares agree; the means differ by the number of samples used (PythonVRFT reports the mean)
+    assert out["rest"].info["n_samples"] == 300 and out["virtual-reference"].info["n_samples"] == 298
+    np.testing.assert_allclose(out["rest"].criterion, out["virtual-reference"].criterion, rtol=1e-9)
+    np.testing.assert_allclose(out["rest"].info["loss"] * 300, out["virtual-reference"].info["loss"] * 298, rtol=1e-9)
+
+
+def test_campi_L_is_ddmrc_L_times_M():
+    """L_convention='campi' with L_c gives ddmrc's convention with L = L_c / M0 (M0 = q^d M), and the peers' usual
+    L_c = M(1 - M) is the default of L_convention='campi'."""
+    u, y = _rest_data(G_D2)
+    e = Experiment(u, y)
+    K = structures.from_basis(BASIS_D2)
+    campi = ddmrc.vrft(e, M_D2, K, L=L_C, L_convention="campi")
+    mn, md = systems.qcoeffs(M_D2)
+    ln, ld = systems.qcoeffs(L_C)
+    L_d = ddmrc.qtf(np.convolve(ln, md), np.convolve(ld, mn[2:]), 1)       # L_c / M0
+    np.testing.assert_allclose(campi.rho, ddmrc.vrft(e, M_D2, K, L=L_d, L_convention="ddmrc").rho, rtol=1e-10)
+    default = ddmrc.vrft(e, M_D2, K, L_convention="campi")
+    np.testing.assert_allclose(default.rho, ddmrc.vrft(e, M_D2, K, L=M_D2 * (1 - M_D2), L_convention="campi").rho,
+                               rtol=1e-10)
+    assert default.info["L_convention"] == "campi"
+
+
+@pytest.mark.parametrize("make", [lambda M: M * (1 - M), lambda M: M, lambda M: 3.0 * M * (1 - M)],
+                         ids=["M(1-M)", "M", "3 M(1-M)"])
+def test_a_peers_prefilter_needs_the_convention(make):
+    exp = _ideal_data("non-periodic")
+    K = structures.integral(1)
+    with pytest.raises(InputError, match=r"`L` is proportional to .*L_convention='campi'"):
+        ddmrc.vrft(exp, M1, K, L=make(M1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                   # explicit: no warning either
+        ddmrc.vrft(exp, M1, K, L=make(M1), L_convention="ddmrc")
+        ddmrc.vrft(exp, M1, K, L=make(M1), L_convention="campi")
+        ddmrc.vrft(exp, M1, K)                           # the default L needs no convention
+
+
+def test_other_filter_without_convention_warns():
+    exp = _ideal_data("non-periodic")
+    with pytest.warns(UserWarning, match="L_convention='campi'"):
+        ddmrc.vrft(exp, M1, structures.integral(1), L=L_C)
+
+
+def test_bad_filters_are_refused():
+    exp = _ideal_data("non-periodic")
+    K = structures.integral(1)
+    for L in (ddmrc.qtf([1], [1, -1.1], 1), ddmrc.qtf([1], [1, -1], 1)):       # unstable, and an integrator
+        for conv in ("ddmrc", "campi"):
+            with pytest.raises(InputError, match=r"`L` is not stable .*inside the unit circle"):
+                ddmrc.vrft(exp, M1, K, L=L, L_convention=conv)
+    with pytest.raises(InputError, match="`L` is zero"):
+        ddmrc.vrft(exp, M1, K, L=ddmrc.qtf([0], [1], 1), L_convention="ddmrc")
+    with pytest.raises(InputError, match="L_convention"):
+        ddmrc.vrft(exp, M1, K, L_convention="russo")
+    with pytest.raises(InputError, match="edges"):
+        ddmrc.vrft(exp, M1, K, edges="peers")
+    # a non-minimum-phase M: the peers' conventions need M^-1
+    Mn = ddmrc.qtf([0, -0.3, 0.6], [1, -0.7], 1)        # zero at 2, M(1) = 1
+    with pytest.raises(InputError, match="zeros on or outside the unit circle"):
+        ddmrc.vrft(exp, Mn, K, L=L_C, L_convention="campi")
+    with pytest.raises(InputError, match="zeros on or outside the unit circle"):
+        ddmrc.vrft(exp, Mn, K, edges="virtual-reference")
+    ddmrc.vrft(exp, Mn, K, L_convention="campi")        # L = M(1 - M) contains M's zeros: L/M is stable
+
+
+# --- initial conditions, cyclic filtering and the edges ----------------------------------------------
+
+def test_initial_conditions_continue_a_record():
+    """A record cut out of a longer one from rest: with the samples before the cut as y0/u0 the criterion is the
+    full record's over the samples after the cut (noise-free: exactly K*); without them the cut starts a transient."""
+    u = np.random.default_rng(4).standard_normal(500)
+    y = systems.lsim(G1, u)
+    k = 120
+    cut = Experiment(u[k:], y[k:])
+    K = structures.integral(1)
+    assert np.abs(ddmrc.vrft(cut, M1, K).rho - RHO_STAR).max() > 1e-3
+    np.testing.assert_allclose(ddmrc.vrft(cut, M1, K, y0=y[:k], u0=u[:k]).rho, RHO_STAR, atol=1e-9)
+    # noisy: the least squares over the rows t >= k of the full record's regression
+    yn = y + 0.1 * np.random.default_rng(5).standard_normal(500)
+    prob, _ = vrft_problem(Experiment(u, yn), M1, K)
+    want = np.linalg.lstsq(prob.A[k:], prob.b[k:], rcond=None)[0]
+    res = ddmrc.vrft(Experiment(u[k:], yn[k:]), M1, K, y0=yn[:k], u0=u[:k])
+    np.testing.assert_allclose(res.rho, want, rtol=1e-10)
+    assert res.info["n_samples"] == 500 - k
+    # a shorter u0 is padded with zeros in front (rest before it)
+    np.testing.assert_allclose(ddmrc.vrft(cut, M1, K, y0=y[:k], u0=np.r_[u[:k]][-k:]).rho,
+                               ddmrc.vrft(cut, M1, K, y0=y[:k], u0=u[:k]).rho)
+    for bad in ([[1.0, 2.0]], [np.nan]):
+        with pytest.raises(InputError, match="`y0`"):
+            ddmrc.vrft(cut, M1, K, y0=bad)
+
+
+def test_edges_and_initial_conditions_filter_from_rest():
+    exp = _ideal_data("periodic")
+    K = structures.integral(1)
+    for kw in ({"edges": "virtual-reference"}, {"edges": "prefiltered-virtual-reference"}, {"y0": [0.1]}):
+        with pytest.raises(InputError, match="cyclic=True"):
+            ddmrc.vrft(exp, M1, K, cyclic=True, **kw)
+        np.testing.assert_allclose(ddmrc.vrft(exp, M1, K, **kw).rho, ddmrc.vrft(exp, M1, K, cyclic=False, **kw).rho)
+
+
+# --- instruments: sampling time, one record split in two ------------------------------------------
+
+def test_instrument_experiment_with_another_Ts_is_refused():
+    exp = _ideal_data("non-periodic")
+    other = Experiment(exp.r, exp.y, Ts=0.5)
+    with pytest.raises(InputError, match=r"`instrument_experiment` has Ts=0.5 but `experiment` has Ts=1.0"):
+        ddmrc.vrft(exp, M1, structures.integral(1), instrument_experiment=other)
+
+
+def test_split_record_for_instruments():
+    """instrument_experiment='split' is the manual split of a record whose halves carry the same input."""
+    pl = plants.LinearPlant(G1)
+    K = structures.integral(1)
+    e = plants.open_loop_experiment(pl, signals.prbs(7, 4), period=127, snr=5, seed=3)
+    h = e.N // 2
+    e1, e2 = (Experiment(e.r[s], e.y[s], period=127) for s in (slice(0, h), slice(h, None)))
+    got = ddmrc.vrft(e, M1, K, instrument_experiment="split")
+    want = ddmrc.vrft(e1, M1, K, instrument_experiment=e2)
+    assert got.method == "VRFT IV (repeated experiment)"
+    np.testing.assert_allclose(got.rho, want.rho, rtol=1e-12)
+    np.testing.assert_allclose(got.delta_hat, want.delta_hat, rtol=1e-12)
+    # the same record, not declared periodic: halves filtered from rest
+    ep = Experiment(e.r, e.y)
+    np.testing.assert_allclose(ddmrc.vrft(ep, M1, K, instrument_experiment="split").rho,
+                               ddmrc.vrft(Experiment(e.r[:h], e.y[:h]), M1, K,
+                                          instrument_experiment=Experiment(e.r[h:], e.y[h:])).rho, rtol=1e-12)
+    with pytest.raises(InputError, match="even number of periods"):
+        ddmrc.vrft(Experiment(e.r[:3 * 127], e.y[:3 * 127], period=127), M1, K, instrument_experiment="split")
+    with pytest.raises(InputError, match=r"different inputs.*T §5.1.2"):
+        ddmrc.vrft(_ideal_data("non-periodic"), M1, K, instrument_experiment="split")
+    with pytest.raises(InputError, match="'split'"):
+        ddmrc.vrft(e, M1, K, instrument_experiment="halves")
+
+
+# --- the criterion: sum, and PythonVRFT's mean ------------------------------------------------------
+
+def test_criterion_is_a_sum_and_loss_the_mean():
+    u, y = _rest_data(G1, noise=0.2)
+    res = ddmrc.vrft(Experiment(u, y), M1, structures.integral(1))
+    assert res.info["n_samples"] == u.size
+    np.testing.assert_allclose(res.info["loss"] * u.size, res.criterion, rtol=1e-12)
+    prob = res.info["problem"]
+    r = prob.A @ res.rho - prob.b
+    np.testing.assert_allclose(res.criterion, r @ r, rtol=1e-12)
+
+
+# --- bases with poles on the unit circle ------------------------------------------------------------
+
+def test_basis_with_pole_at_minus_one():
+    """z/(z + 1) (PythonVRFT's test basis): filtered from rest; periodic steady state on a grid through w = pi is
+    refused with the fix."""
+    K = structures.from_basis([ddmrc.qtf([1], [1], 1), ddmrc.qtf([0, 1], [1], 1), ddmrc.qtf([1], [1, 1], 1)])
+    exp = _ideal_data("periodic", periods=2)             # N = 254: the DFT grid holds w = pi
+    with pytest.raises(InputError, match=r"unit circle .*cyclic=False"):
+        ddmrc.vrft(exp, M1, K)
+    res = ddmrc.vrft(exp, M1, K, cyclic=False)
+    assert np.all(np.isfinite(res.rho)) and res.delta_hat is not None
+
+
+def test_delta_hat_unavailable_is_reported():
+    """A basis pole at the angle of a constraint line: delta_hat None with a warning (unconstrained), an error when
+    the constraint is asked for."""
+    K = structures.from_basis([ddmrc.qtf([1], [1], 1), ddmrc.qtf([0, 1], [1, 1, 1], 1)])   # poles e^{+-2 pi j/3}
+    pl = plants.LinearPlant(G1)
+    exp = plants.open_loop_experiment(pl, signals.prbs(6, 2), period=63)                  # line 21 is 2 pi/3
+    with pytest.raises(InputError, match="unit circle"):
+        ddmrc.vrft(exp, M1, K)
+    with pytest.warns(UserWarning, match="delta_hat"):
+        res = ddmrc.vrft(exp, M1, K, cyclic=False)
+    assert res.delta_hat is None and res.active is None and "unit circle" in res.info["delta_hat_error"]
+    assert np.all(np.isfinite(res.rho)) and res.controller is not None
+    with pytest.raises(InputError, match="unit circle"):
+        ddmrc.vrft(exp, M1, K, cyclic=False, delta_N=0.9)
