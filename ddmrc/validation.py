@@ -46,8 +46,9 @@ interpolated between the lines exceeds ``delta_N`` at the minimiser.
 ``check="all"`` (the default) evaluates ``Delta-hat`` at every frequency instead.  ``X`` and ``K`` are
 known exactly everywhere; only the data-dependent part is interpolated: the plant's response (in case
 b) the closed-loop responses ``U1/R`` and ``Y/R``, in case c) ``G`` from both experiments) by its FIR
-model over one period, the inverse DFT of the line estimates with the last tap set to zero by least
-squares weighted with the input spectrum (so that the weakly excited DC line of a PRBS hardly counts).
+model over one period, the inverse DFT of the line estimates (a PRBS hardly excites DC: when the spread
+between periods shows that the DC line is noisy, it is averaged, by inverse variances, with its extrapolation
+from the first two lines).
 That model is exact at every line, and between the lines when the impulse response has decayed
 within one period (T's assumption A5-A6 on periodic data, checked a posteriori: :class:`GridWarning`
 when the tail of the FIR model rises above its noise).  The minimax (4.5) is then solved over all
@@ -474,22 +475,39 @@ def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", fr
                             n_experiments=len(exps), info=info)
 
 
+def _even_extrapolation(H, k1, k2, w1, w2, w0):
+    """``Re H`` at ``w0`` from lines ``k1``, ``k2`` at ``w1``, ``w2``: even about ``w0`` (``a + b (w - w0)^2``)."""
+    d1, d2 = (w1 - w0) ** 2, (w2 - w0) ** 2
+    return (d2 * H[k1].real - d1 * H[k2].real) / (d2 - d1), (d2 / (d2 - d1), -d1 / (d2 - d1))
+
+
 def _fir_interpolant(H, weight, noise_std=0.0):
-    """FIR model over one period of a response known at all ``Np`` DFT lines (the ``H_k``).
+    """FIR model over one period of a response known at the ``Np`` DFT lines (the ``H_k``).
 
     The inverse DFT of ``H`` interpolates every line exactly with ``Np`` taps, and between the lines it is
-    the response when the impulse response has decayed within the period.  A weakly excited DC line (a PRBS
-    excites it ``Np + 1`` times less than the others; ``weight`` is the input spectrum ``|R_k|^2``) gives a
-    noisy ``H_0``, which the interpolation would spread over the band below the first line.  When its
-    noise (``noise_std`` of one line for unit weight, from the spread between periods) exceeds 1 % of the
-    response at the first line, ``H_0`` is extrapolated from lines 1 and 2 instead (the real part is even
-    in ``w``: ``a + b w^2``); noise-free data keep the measured value.
+    the response when the impulse response has decayed within the period.  ``weight`` is the input
+    spectrum ``|R_k|^2`` and ``noise_std`` the noise of one line for unit weight, from the spread between
+    periods.  Two lines are special, DC and, for an even ``Np``, the Nyquist line: there the response is
+    real and even in ``w``, so it can be extrapolated from the two lines next to it (``a + b w^2``).  A
+    line there that the input does not excite (a signal held for two samples has no power at Nyquist) takes
+    that extrapolation; a weakly excited one (a PRBS excites DC ``Np + 1`` times less than the others) the
+    average of the measured value and the extrapolation, weighted by their inverse noise variances
+    (noise-free data keep the measured value).  Other unexcited lines cannot be filled.
     """
     H = np.array(H, dtype=complex)
     Np = H.size
-    if Np >= 5 and weight[0] < 0.1 * np.median(weight[1:]) and noise_std / np.sqrt(weight[0]) > 0.01 * abs(H[1]):
-        w1, w2 = 2 * np.pi / Np, 4 * np.pi / Np
-        H[0] = (w2 ** 2 * H[1].real - w1 ** 2 * H[2].real) / (w2 ** 2 - w1 ** 2)
+    ref = float(np.median(weight[1:]))
+    ends = [(0, 1, 2, 0.0)] + ([(Np // 2, Np // 2 - 1, Np // 2 - 2, np.pi)] if Np % 2 == 0 else [])
+    for k, k1, k2, w0 in ends:
+        if Np < 6 or weight[k] >= 0.1 * ref:
+            continue
+        extrapolated, (a1, a2) = _even_extrapolation(H, k1, k2, 2 * np.pi * k1 / Np, 2 * np.pi * k2 / Np, w0)
+        if weight[k] <= 1e-12 * ref:
+            H[k] = extrapolated
+        elif noise_std > 0:
+            var_meas = noise_std ** 2 / weight[k]
+            var_extr = noise_std ** 2 * (a1 ** 2 / weight[k1] + a2 ** 2 / weight[k2]) / 2   # real parts: half
+            H[k] = (H[k].real / var_meas + extrapolated / var_extr) / (1 / var_meas + 1 / var_extr)
     return np.fft.ifft(H).real
 
 
@@ -506,7 +524,8 @@ def _line_noise(x, Np):
 def _tail_message(g, noise, what, Np):
     """A warning text when the FIR model ``g`` carries weight at the end of its period above its noise."""
     q = (3 * Np) // 4
-    tail, total = float(np.sum(np.abs(g[q:]))), float(np.sum(np.abs(g)))
+    # an error of the DC value adds a constant to every tap: that is not a response that has not decayed
+    tail, total = float(np.sum(np.abs(g[q:] - np.mean(g[q:])))), float(np.sum(np.abs(g)))
     if total == 0 or tail <= 0.01 * total or tail <= 5 * noise * np.sqrt(Np - q):
         return None
     return (f"the FIR model of one period of {what} has {tail / total:.1%} of its weight in the last quarter of the "
@@ -527,12 +546,15 @@ def _periodic_model(case, exps, experiment2, kn, kd, X, need):
     """
     Np = exps[0].period
     inputs = [e.dft["R"] for e in exps] + ([experiment2.dft["R"]] if case == "c" else [])
+    ends = [0] + ([Np // 2] if Np % 2 == 0 else [])             # lines _fir_interpolant can fill
     for R in inputs:
-        if np.any(np.abs(R) <= 1e-8 * np.abs(R).max()):
+        dead = np.abs(R) <= 1e-6 * np.abs(R).max()
+        if np.any(np.delete(dead, ends)):
             if need:
                 raise InputError(
                     "check='all' interpolates the data between the DFT lines, which needs every line of the period "
-                    "excited (a PRBS or a multisine on every line); this input leaves some lines without power. "
+                    "excited (a PRBS or a multisine on every line; DC and Nyquist may be missing); this input leaves "
+                    "some lines without power. "
                     "Excite every line, or use check='lines' (T (4.5): the lines only, which can validate a "
                     "destabilising controller when X is flexible).")
             return None
@@ -540,7 +562,9 @@ def _periodic_model(case, exps, experiment2, kn, kd, X, need):
     def fir(e, name, sig):
         F, R = e.dft, e.dft["R"]
         noise = _line_noise(getattr(e, sig), Np)
-        g = _fir_interpolant(F[name] / R, np.abs(R) ** 2, noise)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            H = np.where(np.abs(R) > 1e-6 * np.abs(R).max(), F[name] / R, 0.0)
+        g = _fir_interpolant(H, np.abs(R) ** 2, noise)
         return g, _tail_message(g, _tap_noise(noise, R), sig_names[name], Np)
 
     sig_names = {"Y": "the response from r to y", "U1": "the response from r to u1"}
