@@ -35,7 +35,7 @@ from .correlation import cbt
 from .data import Experiment
 from .eiv import eiv
 from .exceptions import DDMRCError, InfeasibleError, InputError, InputTypeError, SolverError
-from .identification import box_jenkins, inverse_controller, pem
+from .identification import box_jenkins, inverse_controller, oe, pem
 from .ift import IFTResult, ift
 from .modelbased import fir_model, model_based
 from .results import TuningResult
@@ -46,7 +46,7 @@ from .vrft import vrft
 __all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
            "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds",
-           "validate", "validation", "eiv", "pem", "inverse_controller", "box_jenkins", "model_based", "fir_model",
+           "validate", "validation", "eiv", "pem", "inverse_controller", "box_jenkins", "oe", "model_based", "fir_model",
            "identification", "modelbased", "accuracy", "ift", "IFTResult", "report", "precision", "export"]
 
 __version__ = "0.1.0"
