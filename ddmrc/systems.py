@@ -22,17 +22,51 @@ __all__ = [
     "qtf", "qcoeffs", "as_tf", "freqresp", "polymul", "polyadd", "unit_root_multiplicity",
     "remove_unit_roots", "is_stable", "is_proper", "is_strictly_proper", "closed_loop",
     "characteristic_polynomial", "is_stabilizing", "lsim", "lsim_periodic", "freq_grid",
-    "dft_frequencies", "h2norm2", "hinfnorm", "check_model", "one_minus",
+    "dft_frequencies", "h2norm2", "hinfnorm", "check_model", "one_minus", "check_noise_model",
 ]
 
 
 def _coeffs(x, name):
-    a = np.atleast_1d(np.asarray(x, dtype=float))
+    if isinstance(x, (str, bytes)):
+        raise InputTypeError(f"`{name}` is a {type(x).__name__} ({x[:40]!r}); give the coefficients in powers of q^-1 "
+                             "as a sequence of numbers, e.g. [0, 0.5].")
+    try:
+        a = np.atleast_1d(np.array(x))
+    except (TypeError, ValueError) as err:
+        raise InputTypeError(f"`{name}` must be a sequence of numbers (coefficients in powers of q^-1); numpy "
+                             f"cannot make an array of the {type(x).__name__} given ({err}).") from None
+    if a.dtype.kind == "c":
+        imag = np.abs(a.imag)
+        if imag.max() > 100 * np.finfo(float).eps * max(float(np.abs(a).max()), 1e-300):
+            raise InputError(f"`{name}` has complex coefficients (imaginary parts up to {imag.max():.3g}): a "
+                             "transfer function of real signals has real coefficients. If they come from roots, "
+                             "give every complex root with its conjugate (np.poly then returns real coefficients), or "
+                             "pass np.real(...) if the imaginary parts are rounding.")
+        a = a.real
+    try:
+        a = a.astype(float)
+    except (TypeError, ValueError):
+        raise InputTypeError(f"`{name}` must be a sequence of numbers (coefficients in powers of q^-1), got "
+                             f"{a.dtype.name} values such as {a.ravel()[:1].tolist()}.") from None
     if a.ndim != 1 or a.size == 0:
         raise InputError(f"`{name}` must be a non-empty 1-D sequence of coefficients in powers of q^-1.")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"`{name}` contains NaN or inf; give finite coefficients.")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        where = ", ".join(f"q^-{i}" for i in np.flatnonzero(bad)[:5])
+        raise InputError(f"`{name}` contains NaN or inf (the coefficients of {where}); give finite coefficients.")
     return a
+
+
+def _check_Ts(Ts, name="Ts"):
+    """A positive, finite sampling time as a float."""
+    if isinstance(Ts, np.ndarray) and Ts.ndim == 0:
+        Ts = Ts[()]
+    if isinstance(Ts, (bool, np.bool_)) or not isinstance(Ts, (numbers.Real, np.floating, np.integer)):
+        raise InputTypeError(f"`{name}` must be a positive sampling time in seconds (a float), got "
+                             f"{type(Ts).__name__} {Ts!r}.")
+    if not np.isfinite(Ts) or Ts <= 0:
+        raise InputError(f"`{name}` must be a positive sampling time, got {Ts!r}.")
+    return float(Ts)
 
 
 def qtf(num, den, Ts):
@@ -54,7 +88,9 @@ def qtf(num, den, Ts):
     Raises
     ------
     InputError
-        If a coefficient array is empty or not finite, ``a0 = 0`` or ``Ts`` is not positive.
+        If a coefficient array is empty, not finite or complex, ``a0 = 0`` or ``Ts`` is not positive.
+    InputTypeError
+        If the coefficients are not numbers or ``Ts`` is not a number.
 
     Notes
     -----
@@ -74,8 +110,9 @@ def qtf(num, den, Ts):
     if a[0] == 0:
         raise InputError("`den` must have a nonzero leading coefficient a0 (the q^0 term); "
                          "a system with a0 = 0 is not causal in q^-1 form.")
-    if Ts is None or not np.isfinite(Ts) or Ts <= 0:
-        raise InputError(f"`Ts` must be a positive sampling time, got {Ts!r}.")
+    if Ts is None:
+        raise InputError("`Ts` must be a positive sampling time, got None.")
+    Ts = _check_Ts(Ts)
     n = max(b.size, a.size)
     bz = np.concatenate([b, np.zeros(n - b.size)])
     az = np.concatenate([a, np.zeros(n - a.size)])
@@ -136,9 +173,10 @@ def as_tf(sys, Ts=None, name="system", check_dt=True):
 
     Parameters
     ----------
-    sys : control.TransferFunction, control.StateSpace, float or tuple
-        A system, a scalar static gain (needs ``Ts``) or a ``(num, den)`` pair of q^-1 coefficients
-        (needs ``Ts``).
+    sys : control.TransferFunction, control.StateSpace, scipy.signal.dlti, float or tuple
+        A system (python-control, or a discrete scipy.signal ``TransferFunction``, ``ZerosPolesGain``
+        or ``StateSpace``, i.e. a ``dlti``), a scalar static gain (needs ``Ts``) or a ``(num, den)``
+        pair of q^-1 coefficients (needs ``Ts``).
     Ts : float, optional
         Sampling time expected by the caller (of the data or the plant).
     name : str, optional
@@ -161,8 +199,16 @@ def as_tf(sys, Ts=None, name="system", check_dt=True):
 
     Notes
     -----
-    Not in T: the input check behind every function that takes a system.
+    Not in T: the input check behind every function that takes a system.  A scipy ``dlti`` is
+    converted with its ``dt`` (``dt=True``, scipy's default, means "some discrete time" as in
+    python-control); its ``num`` and ``den`` are in powers of ``z``, as python-control's are.
     """
+    if isinstance(sys, signal.lti):
+        raise InputError(f"`{name}` is a continuous-time scipy.signal system; discretise it first "
+                         f"(e.g. {type(sys).__name__.replace('Continuous', '')}.to_discrete(Ts)) or build it with "
+                         "dt=Ts.")
+    if isinstance(sys, signal.dlti):
+        sys = _from_scipy(sys, name)
     if isinstance(sys, control.StateSpace):
         sys = control.ss2tf(sys)
     if isinstance(sys, control.TransferFunction):
@@ -187,8 +233,35 @@ def as_tf(sys, Ts=None, name="system", check_dt=True):
         if Ts is None:
             raise InputError(f"`{name}` given as (num, den) needs a sampling time.")
         return qtf(sys[0], sys[1], Ts)
-    raise InputTypeError(f"`{name}` must be a discrete control.TransferFunction (see ddmrc.qtf), "
-                         f"got {type(sys).__name__}.")
+    raise InputTypeError(f"`{name}` must be a discrete control.TransferFunction (see ddmrc.qtf), control.StateSpace "
+                         f"or scipy.signal.dlti, got {type(sys).__name__}.")
+
+
+def _from_scipy(sys, name):
+    """A discrete scipy.signal system as a control.TransferFunction (same dt, SISO only)."""
+    if isinstance(sys, signal.StateSpace):
+        n_out, n_in = sys.C.shape[0], sys.B.shape[1]
+    elif isinstance(sys, signal.TransferFunction):
+        n_out, n_in = np.atleast_2d(sys.num).shape[0], 1
+    else:                                   # ZerosPolesGain: SISO in scipy
+        n_out, n_in = 1, 1
+    if n_out != 1 or n_in != 1:
+        raise InputError(f"`{name}` must be SISO, got a scipy.signal system with {n_out} output(s) and "
+                         f"{n_in} input(s).")
+    dt = sys.dt
+    if dt is not True and (isinstance(dt, bool) or not np.isfinite(dt) or dt <= 0):
+        raise InputError(f"`{name}` has dt={dt!r}; a discrete system needs a positive sampling time (or dt=True).")
+    if isinstance(sys, signal.StateSpace):
+        mats = [np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D)]
+        if not all(np.all(np.isfinite(m)) for m in mats):
+            raise InputError(f"`{name}` has NaN or inf in its state-space matrices.")
+        return control.ss2tf(control.ss(*mats, True if dt is True else float(dt)))
+    tf = sys if isinstance(sys, signal.TransferFunction) else sys.to_tf()
+    num = np.atleast_2d(np.asarray(tf.num, dtype=float))
+    den = np.atleast_1d(np.asarray(tf.den, dtype=float))
+    if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
+        raise InputError(f"`{name}` has NaN or inf coefficients.")
+    return control.tf(num[0], den, True if dt is True else float(dt))
 
 
 def polymul(*polys):
@@ -718,6 +791,19 @@ def check_model(M, Ts, name="M"):
     return b, a
 
 
+def _check_one_minus(num, den, name="M"):
+    """Refuse a model with ``1 - M`` identically zero (``M = 1``): every error signal of T then vanishes."""
+    onum, _ = one_minus(num, den)
+    if not np.any(onum):
+        what = ("the stability error Delta(rho) = Ms - K(rho)(1 - Ms)G is then 1 for every controller, so no "
+                "delta_N < 1 can be met" if name == "Ms" else
+                "the criterion (2.1) and every regressor K(rho)(1 - M) y then vanish, so the data cannot determine "
+                "the controller (the ideal controller (2.3) does not exist)")
+        raise InputError(f"`{name}` = 1: 1 - {name} is identically zero, and {what}. A reference model must be "
+                         f"strictly proper (T §2.1: at least one sample of delay), e.g. "
+                         f"ddmrc.qtf([0, 0.4], [1, -0.6], Ts).")
+
+
 def one_minus(num, den):
     """Coefficients of ``1 - num/den`` as ``(den - num, den)``.
 
@@ -737,3 +823,64 @@ def one_minus(num, den):
     (2.10), (3.6).
     """
     return _trim(polyadd(den, -np.asarray(num, dtype=float))), np.asarray(den, dtype=float)
+
+
+def check_noise_model(H, Ts=None, name="H"):
+    """Validate a noise model ``H_v``: discrete, proper, monic, stable, with a stable inverse.
+
+    Parameters
+    ----------
+    H : control.TransferFunction, scipy.signal.dlti or tuple
+        The noise model (anything :func:`as_tf` accepts).
+    Ts : float, optional
+        Sampling time of the plant; ``H`` must have this ``dt`` (or ``dt=True``).
+    name : str, optional
+        Name of the argument, used in error messages.
+
+    Returns
+    -------
+    control.TransferFunction
+        ``H`` as a discrete SISO transfer function.
+
+    Raises
+    ------
+    InputError
+        If ``H`` is not proper, not monic (``h(0) = b0/a0 != 1``), not stable, or has zeros on or
+        outside the unit circle, or is sampled with another ``dt``.
+    InputTypeError
+        If ``H`` is none of the accepted types.
+
+    Notes
+    -----
+    Assumption A2 of T §2.2.3: ``v(t) = H_v(q^-1) e(t)`` with ``e`` white of variance ``sigma^2`` and
+    ``H_v``, ``H_v^-1`` stable.  Monic (``H_v = 1 + h_1 q^-1 + ...``) is the usual normalisation that makes
+    ``sigma`` the noise level: any other ``h(0)`` scales ``sigma`` instead.
+
+    Examples
+    --------
+    >>> H = check_noise_model(qtf([1, 0.5], [1, -0.7], 1))
+    >>> check_noise_model(qtf([2, 1], [1, -0.7], 1))
+    Traceback (most recent call last):
+    ...
+    ddmrc.exceptions.InputError: `H` is not monic: h(0) = b0/a0 = 2, ...
+    """
+    H = as_tf(H, Ts, name)
+    if not is_proper(H):
+        raise InputError(f"`{name}` is not proper (not causal): a noise model needs at least as many poles as zeros.")
+    b, a = qcoeffs(H)
+    h0 = b[0] / a[0]
+    if abs(h0 - 1) > 1e-12:
+        fix = (f"divide `{name}` by {h0:.6g} and multiply the noise level (e.g. noise_std) by {abs(h0):.6g}: "
+               "v = H e is then unchanged") if h0 != 0 else (
+               "remove its leading delay (b0 = 0), which does not change the spectrum of v")
+        raise InputError(f"`{name}` is not monic: h(0) = b0/a0 = {h0:.6g}, where a noise model H_v = 1 + h_1 q^-1 + "
+                         f"... has h(0) = 1 (T assumption A2; the white noise e carries the level). To fix it, {fix}.")
+    if not is_stable((b, a)):
+        raise InputError(f"`{name}` is not stable (poles {np.round(_roots_q(a), 4).tolist()}): T assumption A2 needs "
+                         "a stable noise model; move its poles inside the unit circle.")
+    z = _roots_q(b)
+    if z.size and np.any(np.abs(z) >= 1.0):
+        raise InputError(f"`{name}` has zeros on or outside the unit circle ({np.round(z, 4).tolist()}): T assumption "
+                         "A2 needs a stable inverse H_v^-1. Replace each zero z outside by 1/conj(z) (the same "
+                         "noise spectrum up to a gain).")
+    return H

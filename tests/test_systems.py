@@ -292,3 +292,53 @@ def test_lsim_periodic_slow_stable_and_unit_circle_lines():
     assert np.all(np.isfinite(lsim_periodic(([1.0], list(a2)), u)))
     with pytest.raises(InputError, match="unit circle"):
         lsim_periodic(([1.0], list(a2)), np.cos(2 * np.pi * 2 * np.arange(8) / 8))
+
+
+# --- bad input (issue 15) ---------------------------------------------------------------------------------------
+
+def test_qtf_coefficient_and_sampling_time_types():
+    with pytest.raises(InputTypeError, match=r"`num` is a str"):
+        ddmrc.qtf("0 1", [1], 1)
+    with pytest.raises(InputTypeError, match=r"`den` must be a sequence of numbers"):
+        ddmrc.qtf([1], [object()], 1)
+    with pytest.raises(InputTypeError, match=r"`Ts` must be a positive sampling time.*got str '0\.1'"):
+        ddmrc.qtf([1], [1], "0.1")
+    with pytest.raises(InputError, match=r"`Ts` must be a positive sampling time, got None"):
+        ddmrc.qtf([1], [1], None)
+    with pytest.raises(InputError, match=r"`num` has complex coefficients"):
+        ddmrc.qtf(np.array([0, 1 + 1e-3j]), [1], 1)
+    # a complex array with a zero imaginary part is real
+    assert systems.qcoeffs(ddmrc.qtf(np.array([0, 1 + 0j]), [1], 1))[0].tolist() == [0.0, 1.0]
+
+
+def test_as_tf_accepts_scipy_dlti():
+    from scipy import signal
+    ref = ddmrc.qtf([0, 0.4], [1, -0.6], 0.1)
+    for sys in (signal.dlti([0.4], [1, -0.6], dt=0.1), signal.ZerosPolesGain([], [0.6], 0.4, dt=0.1),
+                signal.StateSpace([[0.6]], [[1.0]], [[0.4]], [[0.0]], dt=0.1)):
+        tf = systems.as_tf(sys, Ts=0.1, name="M")
+        assert tf.dt == 0.1
+        for a, b in zip(systems.qcoeffs(tf), systems.qcoeffs(ref)):
+            np.testing.assert_allclose(a, b, atol=1e-15)
+    assert systems.as_tf(signal.dlti([1], [1, -0.5]), Ts=0.2).dt is True      # scipy's default dt=True
+    with pytest.raises(InputError, match=r"`G` has dt=0\.1 but Ts=0\.2"):
+        systems.as_tf(signal.dlti([1], [1, -0.5], dt=0.1), Ts=0.2, name="G")
+    with pytest.raises(InputError, match=r"`G` is a continuous-time scipy\.signal system"):
+        systems.as_tf(signal.lti([1], [1, 1]), name="G")
+    with pytest.raises(InputError, match=r"`G` must be SISO.*2 output\(s\) and 2 input\(s\)"):
+        systems.as_tf(signal.StateSpace(np.eye(2) * 0.5, np.eye(2), np.eye(2), np.zeros((2, 2)), dt=0.1), name="G")
+
+
+def test_check_noise_model():
+    H = ddmrc.qtf([1.0, 0.5], [1.0, -0.7], 1)
+    assert systems.check_noise_model(H, 1) is H
+    with pytest.raises(InputError, match=r"`H` is not monic: h\(0\) = b0/a0 = 0.5"):
+        systems.check_noise_model(ddmrc.qtf([0.5, 0.5], [1.0, -0.7], 1))
+    with pytest.raises(InputError, match=r"`H` is not monic.*leading delay"):
+        systems.check_noise_model(ddmrc.qtf([0, 1.0], [1.0, -0.7], 1))
+    with pytest.raises(InputError, match=r"`H` is not stable"):
+        systems.check_noise_model(ddmrc.qtf([1.0], [1.0, -1.2], 1))
+    with pytest.raises(InputError, match=r"`H` has zeros on or outside the unit circle"):
+        systems.check_noise_model(ddmrc.qtf([1.0, -1.0], [1.0], 1))
+    with pytest.raises(InputError, match=r"`Hv` has dt=1"):
+        systems.check_noise_model(H, 0.5, name="Hv")
