@@ -38,7 +38,8 @@ try:
 except ImportError:                                   # optional: without it the BLAS default is kept
     _threadpool_limits = None
 
-__all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "smallest_bound", "minmax_bound"]
+__all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "smallest_bound", "minmax_bound",
+           "solver_tolerance"]
 
 
 @dataclass
@@ -178,7 +179,7 @@ class SolveOutcome:
         The optimum.
     status : str
         ``"optimal"``, ``"optimal (constraints active)"``, possibly followed by
-        ``", solver accuracy reduced"``.
+        ``", solver accuracy reduced (cvxpy status 'optimal_inaccurate')"``.
     criterion : float
         ``||A rho - b||^2`` at the optimum.
     active : ndarray of bool or None
@@ -234,16 +235,29 @@ def _blas_limits():
     return _threadpool_limits(limits=BLAS_THREADS, user_api="blas")
 
 
-_RANK_MSG = ("the criterion matrix is rank deficient: the data do not determine all controller parameters. "
+_RANK_MSG = ("the criterion matrix is rank deficient: the data do not determine all controller parameters{which}. "
              "Increase `l1` (more correlation lags than parameters are needed), use a richer excitation, "
              "or reduce the number of parameters.")
 
+#: Rank threshold of :func:`solve_problem`: a column of ``A`` whose distance to the span of the columns before it
+#: is below this fraction of its norm, or whose norm is below this fraction of the largest column norm, makes
+#: ``A`` rank deficient.  Both are ratios within ``A``, so the decision does not depend on the units of the
+#: signals (scaling ``y`` scales every column alike).
+RANK_TOL = 1e-10
 
-def _rank_check(R, b):
-    d = np.abs(np.diag(R))
-    scale = max(d.max() if d.size else 0.0, np.linalg.norm(b), 1e-300)
-    if d.size == 0 or d.min() <= 1e-10 * scale:
-        raise InputError(_RANK_MSG)
+
+def _rank_check(R, A):
+    """Refuse a rank-deficient ``A`` (``R`` its triangular factor), judged on the column-equilibrated factor."""
+    norms = np.linalg.norm(A, axis=0)
+    if norms.size == 0 or not np.any(norms):
+        raise InputError(_RANK_MSG.format(which=" (the criterion matrix is zero)"))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sine = np.abs(np.diag(R)) / norms           # diag of the factor of A with unit columns
+    bad = (norms <= RANK_TOL * norms.max()) | ~(sine > RANK_TOL)
+    if bad.any():
+        idx = np.flatnonzero(bad)
+        which = ", ".join(f"rho[{i}]" for i in idx[:5]) + (f", ... ({idx.size} in all)" if idx.size > 5 else "")
+        raise InputError(_RANK_MSG.format(which=f" (not determined: {which})"))
 
 
 def _qr_ls(A, b):
@@ -257,7 +271,7 @@ def _qr_ls(A, b):
     # carries Q^T b and the residual norm, so Q is not needed.
     Rb = np.linalg.qr(np.column_stack([A, b]), mode="r")
     R = np.ascontiguousarray(Rb[:n, :n])            # upper triangular already
-    _rank_check(R, b)
+    _rank_check(R, A)
     x = sla.solve_triangular(R, Rb[:n, n], check_finite=False)
     res0 = float(Rb[n, n] ** 2) if m > n else 0.0
     return x, R, res0
@@ -284,7 +298,7 @@ def _ls_factor(A, b, rcond_min=1e-6):
     R, info = lapack.dpotrf(A.T @ A, lower=0, clean=1)
     if info != 0 or lapack.dtrcon(R, norm="1", uplo="U")[0] < rcond_min:
         return _qr_ls(A, b)
-    _rank_check(R, b)
+    _rank_check(R, A)
 
     def normal_solve(rhs):
         y = sla.solve_triangular(R, rhs, trans="T", check_finite=False)
@@ -303,7 +317,46 @@ def _ls_factor(A, b, rcond_min=1e-6):
 _OPTS = {"CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8}}
 
 
-def _socp_z(g, H, bound, n, solver):
+def _other(solver):
+    """A conic solver to try instead of ``solver``."""
+    return "SCS" if str(solver).upper() == "CLARABEL" else "CLARABEL"
+
+
+def solver_tolerance(solver=None, solver_options=None):
+    """Relative accuracy to which a conic solver meets the stability constraints.
+
+    Parameters
+    ----------
+    solver : str, optional
+        cvxpy solver name (default ``"CLARABEL"``).
+    solver_options : dict, optional
+        The options it is called with (e.g. ``{"eps_abs": 1e-9}`` for SCS).
+
+    Returns
+    -------
+    float
+        ``1e-6`` for Clarabel with ddmrc's tolerances (1e-10); for SCS ten times its ``eps_abs``/``eps_rel``
+        (cvxpy's default 1e-5: ``1e-4``); ``1e-6`` for other solvers, or ten times a looser ``tol_feas`` /
+        ``tol_gap_rel`` / ``eps`` given in ``solver_options``.
+
+    Notes
+    -----
+    Not in T: T states the SOCPs (3.10), (3.16) and the LMI (3.26), not how accurately a solver meets them.
+    :func:`solve_problem` accepts a constraint as satisfied within this tolerance and reports it active
+    when it is within this tolerance of its bound, so that a first-order solver such as SCS, whose answer
+    lies up to its accuracy inside the bound, still reports the constraints that bind.
+    """
+    name = str(solver or "CLARABEL").upper()
+    opts = dict(solver_options or {})
+    if name == "SCS":
+        eps = opts.get("eps", max(opts.get("eps_abs", 1e-5), opts.get("eps_rel", 1e-5)))
+        return max(1e-6, 10 * float(eps))
+    loose = [float(opts[k]) for k in ("tol_feas", "tol_gap_rel", "tol_gap_abs", "feastol", "reltol", "abstol", "eps")
+             if k in opts and np.isscalar(opts[k])]
+    return max([1e-6] + [10 * v for v in loose])
+
+
+def _socp_z(g, H, bound, n, solver, options=None):
     """min ||z||^2 s.t. |g_k - H_k z| <= bound_k, complex g, H.
 
     Returns ``(z, status, lam)`` with ``lam`` the multipliers of the cones (None if unavailable).
@@ -316,10 +369,10 @@ def _socp_z(g, H, bound, n, solver):
     cons = [cp.SOC(bound, cp.vstack([re, im]), axis=0)]
     prob = cp.Problem(cp.Minimize(cp.sum_squares(z)), cons)
     try:
-        prob.solve(solver=solver, **_OPTS.get(solver, {}))
+        prob.solve(solver=solver, **{**_OPTS.get(solver, {}), **(options or {})})
     except cp.error.SolverError as e:
         raise SolverError(f"the conic solver {solver} failed on the stability-constrained problem ({e}). "
-                          "Try another solver (solver='SCS' or 'ECOS'), or rescale the data.") from e
+                          f"Try another solver (solver={_other(solver)!r}), or rescale the data.") from e
     lam = None
     try:
         dv = cons[0].dual_value
@@ -331,7 +384,7 @@ def _socp_z(g, H, bound, n, solver):
     return z.value, prob.status, lam
 
 
-def _socp_range(g, H, bound, n, solver):
+def _socp_range(g, H, bound, n, solver, options=None):
     """:func:`_socp_z` solved in the row space of ``H`` (exact, fewer variables when ``2 |W| < n``).
 
     The minimum-norm solution lies in the span of the rows of ``[Re H; Im H]``: with the thin QR
@@ -341,15 +394,15 @@ def _socp_range(g, H, bound, n, solver):
     """
     w = g.size
     if 2 * w >= n:
-        return _socp_z(g, H, bound, n, solver)
+        return _socp_z(g, H, bound, n, solver, options)
     Q, T = np.linalg.qr(np.vstack([H.real, H.imag]).T)          # n x 2w, 2w x 2w
     Hu = T.T[:w] + 1j * T.T[w:]
-    u, status, lam = _socp_z(g, Hu, bound, 2 * w, solver)
+    u, status, lam = _socp_z(g, Hu, bound, 2 * w, solver, options)
     return (None if u is None else Q @ u), status, lam
 
 
-def solve_problem(problem, constraint=None, *, method="active-set", solver=None, tol=1e-6,
-                  max_iter=100, batch=20):
+def solve_problem(problem, constraint=None, *, method="active-set", solver=None, tol=None,
+                  max_iter=100, batch=20, solver_options=None):
     """Global optimum of ``||A rho - b||^2`` subject to the stability constraints.
 
     Parameters
@@ -362,13 +415,18 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
         Exact active-set scheme (default), or the full SOCP in one cvxpy call.
     solver : str, optional
         cvxpy solver name, default ``"CLARABEL"``.
-    tol : float
+    tol : float, optional
         Relative feasibility tolerance: a constraint counts as satisfied when
         ``|Delta-hat_k| <= bound_k (1 + tol)``; it is reported active when within ``tol`` of the bound.
+        Default: the solver's accuracy, :func:`solver_tolerance` (``1e-6`` for Clarabel, ``1e-4`` for
+        SCS with its default options).
     max_iter : int
         Maximum number of active-set iterations.
     batch : int
         Maximum number of violated frequencies added per iteration (besides local maxima).
+    solver_options : dict, optional
+        Passed to the conic solver (through ``cvxpy.Problem.solve``), e.g. ``{"eps_abs": 1e-9,
+        "eps_rel": 1e-9}`` for SCS; they override ddmrc's Clarabel tolerances.
 
     Returns
     -------
@@ -378,11 +436,15 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
     Raises
     ------
     InfeasibleError
-        When no parameter vector satisfies the constraints.
+        When the solver certifies that no parameter vector satisfies the constraints (status
+        ``"infeasible"``).
     SolverError
-        When the conic solver fails.
+        When the conic solver fails, or reports a status it could not certify (``"infeasible_inaccurate"``:
+        the message names the status and what to try), or returns a non-finite answer.
     InputError
-        When the data do not determine all parameters (rank-deficient ``A``) or ``method`` is unknown.
+        When ``A`` or ``b`` is not finite, the data do not determine all parameters (rank-deficient
+        ``A``, judged on its columns scaled to unit norm, so not on the units of the signals), or
+        ``method`` is unknown.
 
     Notes
     -----
@@ -391,16 +453,27 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
     """
     with _blas_limits():
         return _solve_problem(problem, constraint, method=method, solver=solver, tol=tol, max_iter=max_iter,
-                              batch=batch)
+                              batch=batch, options=solver_options)
 
 
-def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch):
+def _finite(x, what):
+    bad = ~np.isfinite(x)
+    if bad.any():
+        raise InputError(f"{what} contains NaN or inf ({int(bad.sum())} entries): the data or a filter overflowed. "
+                         "Check that every filter is stable and that the signals are in sensible units.")
+
+
+def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch, options):
     t0 = time.perf_counter()
     solver = solver or "CLARABEL"
     if method not in ("active-set", "direct"):
         raise InputError(f"`method` must be 'active-set' or 'direct', got {method!r}.")
+    if tol is None:
+        tol = solver_tolerance(solver, options)
     A = np.asarray(problem.A, dtype=float)
     b = np.asarray(problem.b, dtype=float)
+    _finite(A, "the criterion matrix `A`")
+    _finite(b, "the criterion vector `b`")
     rho_p, Nsp = _nullspace_param(problem)
     if Nsp is None:                               # no equalities: rho = x
         Az, bz = A, b
@@ -408,6 +481,10 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
         Az, bz = A @ Nsp, b - A @ rho_p
     x_ls, R, res0 = _ls_factor(Az, bz)
     rho_ls = x_ls if Nsp is None else rho_p + Nsp @ x_ls
+    if not np.all(np.isfinite(rho_ls)):
+        raise InputError("the least-squares solution is not finite: the criterion matrix is too ill-conditioned for "
+                         "the data to determine the parameters. Reduce the number of parameters or use a richer "
+                         "excitation.")
     if constraint is None:
         return SolveOutcome(rho_ls, "optimal", problem.criterion(rho_ls), None, 0, None,
                             time.perf_counter() - t0)
@@ -415,6 +492,11 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
     c = np.asarray(constraint.c, dtype=complex)
     D = np.asarray(constraint.D, dtype=complex)
     bound = np.broadcast_to(np.asarray(constraint.bound, dtype=float), c.shape).copy()
+    if c.size == 0:
+        raise InputError("the stability constraint has no frequencies: give at least one (or leave `frequencies` "
+                         "out for the default set).")
+    _finite(c, "the stability constraint (its affine part `c`)")
+    _finite(D, "the stability constraint (its linear part `D`)")
     Dz = D if Nsp is None else D @ Nsp
     g_all = c - D @ rho_ls                     # Delta-hat at the LS solution
     n = Az.shape[1]
@@ -430,7 +512,7 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
     lam = None
     if method == "direct":
         W = np.arange(c.size)
-        z, status, lam = _socp_z(g_all, rows(W), bound, n, solver)
+        z, status, lam = _socp_z(g_all, rows(W), bound, n, solver, options)
         it = 1
     else:
         z = np.zeros(n)
@@ -458,7 +540,7 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
                                   "or a looser `tol`.")
             W = np.concatenate([W, new])          # rows of H are computed once per frequency
             HW = np.vstack([HW, rows(new)])
-            z, status, lam = _socp_range(g_all[W], HW, bound[W], n, solver)
+            z, status, lam = _socp_range(g_all[W], HW, bound[W], n, solver, options)
             if status in ("infeasible", "infeasible_inaccurate"):
                 break
             if z is None:
@@ -472,10 +554,22 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
         best = ""
         if c.size * D.shape[1] <= 200_000:      # cheap enough: say how far from feasible the data are
             try:
-                t, _ = smallest_bound(constraint, solver=solver)
-                best = f" The smallest max_k |Delta-hat(w_k)| this structure reaches on these data is {t:.4g}."
+                t_best, _ = smallest_bound(constraint, solver=solver)
+                best = f" The smallest max_k |Delta-hat(w_k)| this structure reaches on these data is {t_best:.4g}."
             except Exception:  # noqa: BLE001 - the diagnosis is optional, the infeasibility is not
                 best = ""
+        if status == "infeasible_inaccurate":
+            # no certificate: decide from the smallest bound the working set allows (a relaxation, always feasible)
+            t = _relaxed_bound(g_all[W] / bound[W], rows(W) / bound[W, None], solver)
+            if t is None or t <= 1 + 10 * tol:
+                raise SolverError(
+                    f"the conic solver {solver} returned status 'infeasible_inaccurate' on the stability-constrained "
+                    f"problem {constraint.description} (|Delta-hat(w_k)| <= {bound.min():.4g} at {c.size} "
+                    "frequencies): it found the constraints infeasible only to reduced accuracy, which is no "
+                    f"certificate, and the problem is at best barely feasible.{best} Try another solver "
+                    f"(solver={_other(solver)!r}) or tighter tolerances (solver_options, e.g. "
+                    "{'eps_abs': 1e-9, 'eps_rel': 1e-9} for SCS), or method='direct'; if it is infeasible, "
+                    "reconsider the reference model (or Ms) as in T §3.6.1, the controller structure, or delta_N.")
         raise InfeasibleError(
             f"no controller in the structure satisfies the stability constraints {constraint.description} "
             f"|Delta-hat(w_k)| <= {bound.min():.4g} at the {c.size} constraint frequencies "
@@ -483,19 +577,37 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch)
             "reconsider the reference model (or Ms) as in T §3.6.1, the controller structure, or delta_N.")
     if z is None or status not in ("optimal", "optimal_inaccurate"):
         raise SolverError(f"the conic solver {solver} returned status {status!r} on the stability-constrained "
-                          "problem; try solver='SCS', method='direct', or rescale the data.")
+                          f"problem; try solver={_other(solver)!r}, method='direct', or rescale the data.")
     x = x_ls + sla.solve_triangular(R, z, check_finite=False)
     rho = x if Nsp is None else rho_p + Nsp @ x
+    if not np.all(np.isfinite(rho)):
+        raise SolverError(f"the conic solver {solver} returned a non-finite solution (status {status!r}); try "
+                          f"solver={_other(solver)!r} or method='direct'.")
     v = np.abs(c - D @ rho) - bound
     if np.max(v) > 10 * tol * bound.max():
-        raise SolverError(f"the solver's answer violates the stability constraints by {np.max(v):.3g}; "
-                          "try a tighter solver tolerance or method='direct'.")
+        raise SolverError(f"the solver's answer violates the stability constraints by {np.max(v):.3g} (status "
+                          f"{status!r}); try tighter solver tolerances (solver_options), solver={_other(solver)!r} "
+                          "or method='direct'.")
     active = v > -tol * bound
+    if not active.any() and np.any(np.abs(g_all) - bound > tol * bound):
+        # the least-squares optimum violates the constraints, so the constrained optimum lies on the boundary:
+        # at least one constraint binds, the closest ones, however far inside the solver stopped
+        ratio = np.abs(c - D @ rho) / bound
+        active = ratio >= ratio.max() - tol
     inaccurate = status == "optimal_inaccurate"
     status = "optimal" if not active.any() else "optimal (constraints active)"
     if inaccurate:   # feasibility was checked above at every frequency; optimality only to the solver's accuracy
-        status += ", solver accuracy reduced"
+        status += ", solver accuracy reduced (cvxpy status 'optimal_inaccurate')"
     return SolveOutcome(rho, status, problem.criterion(rho), active, it, W, time.perf_counter() - t0, lam)
+
+
+def _relaxed_bound(g, H, solver):
+    """``min_z max_k |g_k - H_k z|`` (None if the solver fails): above 1, ``|g_k - H_k z| <= 1`` is infeasible."""
+    try:
+        t, _ = minmax_bound(g, H, solver=solver)
+    except Exception:  # noqa: BLE001 - a failed diagnosis leaves the question open, reported as such
+        return None
+    return t
 
 
 def smallest_bound(constraint, solver=None):

@@ -176,3 +176,81 @@ def test_smallest_bound_and_infeasible_message():
     assert abs(t - 2.0) < 1e-6 and abs(rho[0]) < 1e-5
     with pytest.raises(InfeasibleError, match="smallest max_k .* is 2"):
         solve_problem(prob, con)
+
+
+# --- rank decisions, non-finite data, solver tolerances and statuses (issue 15) ---------------------------------
+
+def test_rank_decision_does_not_depend_on_column_scales(rng):
+    A = rng.standard_normal((40, 3))
+    b = rng.standard_normal(40)
+    ref = solve_problem(LinearProblem(A, b)).rho
+    for s in (1e-12, 1e-10, 1e12):                       # the units of y scale every column alike
+        np.testing.assert_allclose(solve_problem(LinearProblem(A * s, b)).rho * s, ref, rtol=1e-10)
+    scales = np.array([1e-4, 1.0, 1e4])                 # columns of very different sizes, independent
+    np.testing.assert_allclose(solve_problem(LinearProblem(A * scales, b)).rho * scales, ref, rtol=1e-8)
+
+
+def test_rank_deficiency_names_the_parameters(rng):
+    A = rng.standard_normal((20, 4))
+    A[:, 2] = 0.0
+    with pytest.raises(InputError, match=r"rank deficient.*not determined: rho\[2\]"):
+        solve_problem(LinearProblem(A, rng.standard_normal(20)))
+    A[:, 2] = 1e-14 * A[:, 0]                           # negligible next to the other columns
+    with pytest.raises(InputError, match=r"not determined: rho\[2\]"):
+        solve_problem(LinearProblem(A, rng.standard_normal(20)))
+    with pytest.raises(InputError, match=r"the criterion matrix is zero"):
+        solve_problem(LinearProblem(np.zeros((20, 2)), rng.standard_normal(20)))
+
+
+@pytest.mark.parametrize("where", ["A", "b", "c"])
+def test_non_finite_problem_data_are_refused(where):
+    prob, con = _random_problem(3)
+    if where == "A":
+        prob.A[1, 1] = np.nan
+    elif where == "b":
+        prob.b[0] = np.inf
+    else:
+        con.c[2] = np.nan
+    with pytest.raises(InputError, match=r"contains NaN or inf"):
+        solve_problem(prob, con)
+
+
+def test_constraint_without_frequencies_is_refused():
+    prob, con = _random_problem(3)
+    empty = StabilityConstraint(con.c[:0], con.D[:0], con.bound[:0], con.w[:0])
+    with pytest.raises(InputError, match=r"no frequencies"):
+        solve_problem(prob, empty)
+
+
+def test_solver_tolerance():
+    from ddmrc.solve import solver_tolerance
+    assert solver_tolerance() == solver_tolerance("CLARABEL") == 1e-6
+    assert solver_tolerance("SCS") == pytest.approx(1e-4)
+    assert solver_tolerance("SCS", {"eps_abs": 1e-9, "eps_rel": 1e-9}) == 1e-6
+    assert solver_tolerance("SCS", {"eps_abs": 1e-3}) == pytest.approx(1e-2)
+    assert solver_tolerance("CLARABEL", {"tol_feas": 1e-5}) == pytest.approx(1e-4)
+
+
+def test_solver_options_reach_the_solver(monkeypatch):
+    prob, con = _random_problem(4)
+    seen = {}
+    real = cp.Problem.solve
+
+    def spy(self, *args, **kwargs):
+        seen.update(kwargs)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(cp.Problem, "solve", spy)
+    solve_problem(prob, con, solver="SCS", solver_options={"eps_abs": 1e-8, "eps_rel": 1e-8})
+    assert seen["solver"] == "SCS" and seen["eps_abs"] == 1e-8
+
+
+def test_infeasible_inaccurate_but_clearly_infeasible_is_an_infeasible_error(monkeypatch):
+    import ddmrc.solve as solve_mod
+    # two disjoint discs |rho - 2| <= 0.5 and |rho + 2| <= 0.5: the minimax bound (2) decides without a certificate
+    prob = LinearProblem(np.ones((3, 1)), np.zeros(3))
+    con = StabilityConstraint(np.array([2.0, -2.0]), np.array([[1.0], [1.0]]), np.array([0.5, 0.5]),
+                              np.array([0.1, 0.2]), "two disjoint discs")
+    monkeypatch.setattr(solve_mod, "_socp_z", lambda *a, **k: (None, "infeasible_inaccurate", None))
+    with pytest.raises(InfeasibleError, match="smallest max_k .* is 2"):
+        solve_problem(prob, con)
