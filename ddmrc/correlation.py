@@ -28,10 +28,10 @@ from .data import Experiment
 from .exceptions import InputError, InputTypeError
 from .results import tuning_result
 from .signals import windowed_spectrum
-from .solve import LinearProblem, solve_problem
+from .solve import LinearProblem, solve_problem, solver_tolerance
 from .stability import check_delta_N, solve_circulant_lmi, stability_constraint
 from .structures import Structure
-from .systems import _polyval_q, as_tf, check_model, one_minus, qcoeffs
+from .systems import _check_one_minus, _polyval_q, as_tf, check_model, is_stable, one_minus, qcoeffs
 
 __all__ = ["cbt", "correlation_problem"]
 
@@ -42,7 +42,14 @@ def _check_common(experiment, structure, l1, instruments):
     if not isinstance(structure, Structure):
         raise InputTypeError("`structure` must be a ddmrc.structures.Structure (e.g. structures.fir(7)), "
                              f"got {type(structure).__name__}.")
-    if isinstance(l1, (bool, np.bool_)) or int(l1) != l1 or l1 < 0:
+    if l1 is None or isinstance(l1, (str, bytes, bool, np.bool_)) or not np.isscalar(l1) or not np.isreal(l1):
+        periodic = f" and at most (Np - 1)/2 = {(experiment.period - 1) // 2}" if experiment.periodic else ""
+        raise InputTypeError(f"`l1` must be a non-negative integer number of lags of the instruments (T (2.29)), got "
+                             f"{type(l1).__name__} {l1!r}. It has no default: choose it, at least "
+                             f"{structure.n_params // 2 if instruments == 'two-sided' else structure.n_params - 1} "
+                             f"for {structure.n_params} parameters{periodic} (T uses l1 = (Np - 1)/2 on periodic "
+                             "data).")
+    if not np.isfinite(l1) or int(l1) != l1 or l1 < 0:
         raise InputError(f"`l1` must be a non-negative integer number of lags, got {l1!r}.")
     if instruments not in ("two-sided", "causal"):
         raise InputError(f"`instruments` must be 'two-sided' (T (2.29)) or 'causal' (T (2.48)), got {instruments!r}.")
@@ -55,11 +62,22 @@ def _check_common(experiment, structure, l1, instruments):
     return l1, lags
 
 
+def _filter_coeffs(F, Ts, name="F"):
+    """q^-1 coefficients of a user filter (``F`` or ``L``), which must be stable."""
+    b, a = qcoeffs(as_tf(F, Ts, name))
+    if not is_stable((b, a)):
+        raise InputError(f"`{name}` is not stable (poles {np.round(np.roots(a), 4).tolist()} in z): a filter of the "
+                         "criterion must be stable, or the filtered signals diverge (non-periodic data) and have no "
+                         "periodic steady state (periodic data). Move its poles inside the unit circle; to weight "
+                         "low frequencies, use a pole close to 1 (e.g. ddmrc.qtf([1], [1, -0.99], Ts)), not at it.")
+    return b, a
+
+
 def _filter_response(F, w, Ts, name="F"):
     """Frequency response of an optional user filter (transfer function) at ``w``."""
     if F is None:
         return np.ones_like(w, dtype=complex)
-    b, a = qcoeffs(as_tf(F, Ts, name))
+    b, a = _filter_coeffs(F, Ts, name)
     return _polyval_q(b, w) / _polyval_q(a, w)
 
 
@@ -124,14 +142,14 @@ def _nonperiodic_problem(exp, mn, md, structure, lags, L, F, l2):
         raise InputError(f"`l1` = {l1} is too large for N = {N} samples; use l1 much smaller than N.")
     onum, oden = one_minus(mn, md)
     x = exp.u2 if exp.closed_loop else exp.r
-    fnum, fden = (np.ones(1), np.ones(1)) if F is None else qcoeffs(as_tf(F, exp.Ts, "F"))
+    fnum, fden = (np.ones(1), np.ones(1)) if F is None else _filter_coeffs(F, exp.Ts, "F")
     if isinstance(L, str) and L in ("exact", "1-M"):
         lnum = np.convolve(fnum, onum)
         lden = np.convolve(fden, oden)
     elif isinstance(L, str):
         raise InputError(f"`L` must be 'exact', '1-M' or a transfer function, got {L!r}.")
     else:
-        lnum, lden = qcoeffs(as_tf(L, exp.Ts, "L"))
+        lnum, lden = _filter_coeffs(L, exp.Ts, "L")
     # target L M x and regressors L beta_i (1 - M) y (integrators cancelled against 1 - M)
     target = lfilter(np.convolve(lnum, mn), np.convolve(lden, md), x)
     cols = structure.filter(exp.y, np.convolve(lnum, onum), np.convolve(lden, oden), name="1 - M")
@@ -201,6 +219,7 @@ def correlation_problem(experiment, M, structure, *, l1, F=None, instruments="tw
     """
     l1, lags = _check_common(experiment, structure, l1, instruments)
     mn, md = check_model(M, experiment.Ts, "M")
+    _check_one_minus(mn, md, "M")
     if experiment.periodic:
         prob, lname = _periodic_problem(experiment, mn, md, structure, lags, L, F)
     else:
@@ -258,7 +277,10 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
     method : {"active-set", "direct"}
         Constrained solver strategy (see :func:`ddmrc.solve.solve_problem`).
     solver_options : dict, optional
-        Options for the LMI solver (``form="lmi"``), e.g. ``{"eps_abs": 1e-9}`` for SCS.
+        Options for the conic solver, e.g. ``{"eps_abs": 1e-9, "eps_rel": 1e-9}`` for SCS: of the LMI
+        (``form="lmi"``), or of the SOCPs of the DFT form (they override ddmrc's Clarabel tolerances).
+        A constraint counts as active within the solver's accuracy
+        (:func:`ddmrc.solve.solver_tolerance`).
 
     Returns
     -------
@@ -269,9 +291,16 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
     Raises
     ------
     InputError
-        Bad arguments (each message names the argument and the fix).
+        Bad arguments (each message names the argument and the fix): e.g. ``l1`` missing or too
+        small, ``M = 1`` (``1 - M`` identically zero), an unstable ``F`` or ``L``, no constraint
+        frequency, ``form="lmi"`` on data that are not open-loop periodic.
+    InputTypeError
+        Arguments of the wrong type (e.g. ``l1=None``).
     InfeasibleError
         When no controller in the structure satisfies the stability constraints.
+    SolverError
+        When the conic solver fails or cannot certify its answer (e.g. status
+        ``"infeasible_inaccurate"``; the message names the status and what to try).
 
     Notes
     -----
@@ -309,6 +338,11 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
     delta_N = check_delta_N(delta_N)
     if form not in ("dft", "lmi"):
         raise InputError(f"`form` must be 'dft' or 'lmi', got {form!r}.")
+    if form == "lmi" and delta_N is not None and (not experiment.periodic or experiment.closed_loop):
+        what = "closed-loop" if experiment.closed_loop else "non-periodic"
+        raise InputError(f"`form`='lmi' (the circulant LMI (3.26) of Theorem 3.5) needs open-loop periodic data; these "
+                         f"are {what}. Use form='dft' (the cones (3.16) for periodic data, (3.10) with windowed "
+                         "spectra otherwise), or declare `period` for data in periodic steady state.")
     prob, lags, lname = correlation_problem(experiment, M, structure, l1=l1, F=F, instruments=instruments,
                                             L=L, l2=l2)
     ms = Ms if Ms is not None else (None if experiment.closed_loop else M)
@@ -320,10 +354,12 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
         out = solve_circulant_lmi(prob, experiment, structure, Ms=ms, delta_N=delta_N, solver=solver,
                                   solver_options=solver_options)
     else:
-        out = solve_problem(prob, con if delta_N is not None else None, method=method, solver=solver)
+        out = solve_problem(prob, con if delta_N is not None else None, method=method, solver=solver,
+                            solver_options=solver_options)
     t2 = time.perf_counter()
     if delta_N is not None and form == "lmi":
-        out.active = np.abs(con.values(out.rho)) >= delta_N * (1 - 1e-5)
+        tol = max(1e-5, solver_tolerance(solver, solver_options))
+        out.active = np.abs(con.values(out.rho)) >= delta_N * (1 - tol)
     method_name = ("CbT " + ("closed loop" if experiment.closed_loop else "open loop")
                    + (", periodic" if experiment.periodic else ""))
     return tuning_result(out, con, structure, experiment.Ts, delta_N=delta_N, method=method_name,

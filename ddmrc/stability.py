@@ -17,10 +17,10 @@ estimate is affine in ``rho``, so each frequency gives one second-order cone.
 
 import numpy as np
 
-from .exceptions import InputError
+from .exceptions import InputError, InputTypeError
 from .signals import windowed_spectrum
 from .solve import StabilityConstraint
-from .systems import _polyval_q, check_model, lsim, one_minus, unit_root_multiplicity
+from .systems import _check_one_minus, _polyval_q, check_model, lsim, one_minus, unit_root_multiplicity
 
 __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
            "solve_circulant_lmi", "lmi_memory_bytes", "default_lines", "check_delta_N"]
@@ -50,7 +50,6 @@ def check_delta_N(delta_N):
     -----
     Condition 2 of Theorem 3.1 needs ``delta(rho) <= delta_N`` with ``delta_N`` in ``]0, 1[``.
     """
-    from .exceptions import InputTypeError
     if delta_N is None:
         return None
     if isinstance(delta_N, (str, bytes, bool)) or not np.isscalar(delta_N):
@@ -109,8 +108,25 @@ def _dc_fixed(structure, onum):
     return unit_root_multiplicity(onum) > structure.n_int
 
 
+def _frequencies(frequencies):
+    """The user's constraint frequencies as a non-empty 1-D float array (rad/sample)."""
+    try:
+        w = np.atleast_1d(np.asarray(frequencies, dtype=float))
+    except (TypeError, ValueError):
+        raise InputTypeError(f"`frequencies` must be a sequence of frequencies in rad/sample, got "
+                             f"{type(frequencies).__name__} {frequencies!r}.") from None
+    if w.ndim != 1 or w.size == 0:
+        raise InputError(f"`frequencies` is empty (shape {np.shape(frequencies)}): the stability constraint needs at "
+                         "least one frequency. Give the frequencies in rad/sample (e.g. "
+                         "ddmrc.systems.dft_frequencies(Np)[1:] for periodic data), or leave `frequencies` out "
+                         "(None) for the default set.")
+    if not np.all(np.isfinite(w)):
+        raise InputError("`frequencies` contains NaN or inf; give finite frequencies in rad/sample.")
+    return w
+
+
 def _lines_from(frequencies, Np):
-    w = np.atleast_1d(np.asarray(frequencies, dtype=float))
+    w = _frequencies(frequencies)
     kf = w * Np / (2 * np.pi)
     k = np.rint(kf).astype(int)
     if np.any(np.abs(kf - k) > 1e-6) or np.any(k < 0) or np.any(k > (Np - 1) // 2 + (Np % 2 == 0)):
@@ -167,6 +183,7 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
     X = F["U2"] if (exp.closed_loop and use_ms) else R
     if use_ms:
         msn, msd = check_model(Ms, exp.Ts, "Ms")
+        _check_one_minus(msn, msd, "Ms")
         onum, oden = one_minus(msn, msd)
     if frequencies is None:
         k = default_lines(X, n_int_excluded=(not use_ms and structure.n_int > 0))
@@ -242,9 +259,10 @@ def nonperiodic_constraint(experiment, structure, *, delta_N=None, Ms=None, l2, 
     if not exp.closed_loop and Ms is None:
         raise InputError("open-loop data need `Ms` (Lemma 3.1 uses Ms = M).")
     x = exp.u2 if (exp.closed_loop and use_ms) else exp.r
-    w = None if frequencies is None else np.atleast_1d(np.asarray(frequencies, dtype=float))
+    w = None if frequencies is None else _frequencies(frequencies)
     if use_ms:
         msn, msd = check_model(Ms, exp.Ts, "Ms")
+        _check_one_minus(msn, msd, "Ms")
         onum, oden = one_minus(msn, msd)
         if w is None and _dc_fixed(structure, onum):
             w = 2 * np.pi * np.arange(1, l2 + 1) / (2 * l2 + 1)
@@ -434,10 +452,14 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
 
     Raises
     ------
+    InputError
+        If the data are not open-loop periodic data.
     SolverError
-        If the LMI would need more than ``max_memory``, or the solver fails.
+        If the LMI would need more than ``max_memory``, the solver fails, or it reports
+        ``"infeasible_inaccurate"`` while the DFT form at every line (equivalent by Theorem 3.5) is
+        not clearly infeasible (the message names the status and what to try).
     InfeasibleError
-        If no controller satisfies the LMI.
+        If no controller satisfies the LMI (certified by the solver, or by the DFT form).
 
     Notes
     -----
@@ -454,6 +476,10 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
 
     t0 = time.perf_counter()
     solver = solver or "CLARABEL"
+    if not experiment.periodic or experiment.closed_loop:
+        raise InputError("the circulant LMI (3.26) of Theorem 3.5 needs open-loop periodic data; these are "
+                         f"{'closed-loop' if experiment.closed_loop else 'non-periodic'}. Use the DFT form "
+                         "(ddmrc.cbt(..., form='dft')) instead.")
     Np = experiment.period
     if solver == "CLARABEL" and lmi_memory_bytes(Np) > max_memory:
         raise SolverError(f"the circulant LMI (3.26) for Np = {Np} is a {2 * Np}x{2 * Np} matrix inequality; an "
@@ -473,11 +499,44 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
         p.solve(solver=solver, **opts)
     except cp.error.SolverError as e:
         raise SolverError(f"the SDP solver {solver} failed on the circulant LMI (3.26): {e}") from e
-    if p.status in ("infeasible", "infeasible_inaccurate"):
-        raise InfeasibleError("no controller satisfies the circulant LMI (3.26), which constrains every DFT line "
-                              "including DC (where Delta(1) = Ms(1) for a structure without integrator): reconsider "
-                              "the reference model, or use the DFT form (form='dft') with the lines you trust.")
-    if rho.value is None:
-        raise SolverError(f"the SDP solver {solver} returned status {p.status!r} on the circulant LMI (3.26).")
+    infeasible = ("no controller satisfies the circulant LMI (3.26), which constrains every DFT line including DC "
+                  "(where Delta(1) = Ms(1) for a structure without integrator): reconsider the reference model, or "
+                  "use the DFT form (form='dft') with the lines you trust.")
+    if p.status == "infeasible":
+        raise InfeasibleError(infeasible)
+    if p.status == "infeasible_inaccurate":
+        # no certificate: by Theorem 3.5 the LMI is the DFT constraint (3.16) at every line, so its smallest
+        # feasible bound decides
+        t = _lmi_bound(experiment, structure, Ms, solver)
+        if t is not None and t > delta_N * (1 + 1e-4):
+            raise InfeasibleError(infeasible + f" (The smallest max_k |Delta-hat(w_k)| over all lines is {t:.4g}.)")
+        seen = "" if t is None else f" The smallest max_k |Delta-hat(w_k)| over all DFT lines is {t:.4g}."
+        raise SolverError(f"the SDP solver {solver} returned status 'infeasible_inaccurate' on the circulant LMI "
+                          "(3.26): it found the LMI infeasible only to reduced accuracy, which is no certificate, and "
+                          f"the problem is at best barely feasible.{seen} Try another solver "
+                          f"(solver={'SCS' if solver == 'CLARABEL' else 'CLARABEL'!r}), tighter tolerances "
+                          "(solver_options, e.g. {'eps_abs': 1e-9, 'eps_rel': 1e-9, 'max_iters': 1_000_000} for "
+                          "SCS), or the DFT form (form='dft').")
+    if rho.value is None or p.status not in ("optimal", "optimal_inaccurate"):
+        raise SolverError(f"the SDP solver {solver} returned status {p.status!r} on the circulant LMI (3.26). Try "
+                          "another solver, tighter tolerances (solver_options), or the DFT form (form='dft').")
     r = np.asarray(rho.value, dtype=float)
-    return SolveOutcome(r, "optimal", problem.criterion(r), None, 1, None, time.perf_counter() - t0)
+    if not np.all(np.isfinite(r)):
+        raise SolverError(f"the SDP solver {solver} returned a non-finite solution on the circulant LMI (3.26).")
+    status = "optimal"
+    if p.status == "optimal_inaccurate":
+        status += ", solver accuracy reduced (cvxpy status 'optimal_inaccurate')"
+    return SolveOutcome(r, status, problem.criterion(r), None, 1, None, time.perf_counter() - t0)
+
+
+def _lmi_bound(experiment, structure, Ms, solver):
+    """Smallest max_k |Delta-hat(w_k)| over every DFT line (what the LMI (3.26) bounds), or None on failure."""
+    from .solve import minmax_bound
+    try:
+        Np = experiment.period
+        lines = 2 * np.pi * np.arange(Np // 2 + 1) / Np
+        con = periodic_constraint(experiment, structure, Ms=Ms, frequencies=lines)
+        t, _ = minmax_bound(con.c, con.D, solver=solver)
+    except Exception:  # noqa: BLE001 - a failed diagnosis leaves the question open, reported as such
+        return None
+    return t

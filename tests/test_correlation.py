@@ -324,6 +324,14 @@ def test_constrained_non_periodic_design(rng):
      r"1 integrator.*1 - M has only 0 zero.*unit static gain"),
     (dict(structure="fir"), InputTypeError, r"`structure`"),
     (dict(frequencies=[0.1], delta_N=0.9), InputError, r"`frequencies`"),
+    (dict(frequencies=[], delta_N=0.9), InputError, r"`frequencies` is empty"),
+    (dict(l1=None), InputTypeError, r"`l1` must be a non-negative integer.*no default.*at least 2 for 4 parameters"),
+    (dict(l1="10"), InputTypeError, r"`l1`"),
+    (dict(l1=np.inf), InputError, r"`l1`"),
+    (dict(M=1.0), InputError, r"`M` = 1: 1 - M is identically zero"),
+    (dict(Ms=ddmrc.qtf([1], [1], 1), delta_N=0.9), InputError, r"`Ms` = 1"),
+    (dict(F=ddmrc.qtf([1], [1, -1.0], 1)), InputError, r"`F` is not stable \(poles \[1\.0\]"),
+    (dict(L=ddmrc.qtf([1], [1, 0.5, 1.2], 1)), InputError, r"`L` is not stable"),
 ])
 def test_bad_input(ft_exp, kwargs, exc, match):
     kw = dict(M=benchmarks.flexible_reference(), structure=structures.fir(3), l1=10)
@@ -331,6 +339,40 @@ def test_bad_input(ft_exp, kwargs, exc, match):
     M, s = kw.pop("M"), kw.pop("structure")
     with pytest.raises(exc, match=match):
         ddmrc.cbt(ft_exp, M, s, **kw)
+
+
+def test_lmi_form_needs_periodic_data(rng):
+    G = benchmarks.flexible_transmission()
+    exp = plants.open_loop_experiment(plants.LinearPlant(G), rng.standard_normal(300))
+    with pytest.raises(InputError, match=r"`form`='lmi'.*these are non-periodic"):
+        ddmrc.cbt(exp, benchmarks.flexible_reference(), structures.fir(1), l1=7, delta_N=0.9, form="lmi")
+    ddmrc.cbt(exp, benchmarks.flexible_reference(), structures.fir(1), l1=7, form="lmi")   # unconstrained: no LMI
+
+
+def test_unstable_filter_non_periodic(rng):
+    G = benchmarks.flexible_transmission()
+    exp = plants.open_loop_experiment(plants.LinearPlant(G), rng.standard_normal(300))
+    with pytest.raises(InputError, match=r"`F` is not stable"):
+        ddmrc.cbt(exp, benchmarks.flexible_reference(), structures.fir(1), l1=7, F=ddmrc.qtf([1], [1, -1.5], 1))
+
+
+def test_solver_options_reach_the_dft_form(ft_exp, monkeypatch):
+    seen = {}
+    real = cp.Problem.solve
+
+    def spy(self, *args, **kwargs):
+        seen.update(kwargs)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(cp.Problem, "solve", spy)
+    M = benchmarks.flexible_reference()
+    free = ddmrc.cbt(ft_exp, M, structures.fir(3), l1=10)
+    try:
+        ddmrc.cbt(ft_exp, M, structures.fir(3), l1=10, delta_N=0.99 * free.delta_hat, solver="SCS",
+                  solver_options={"eps_abs": 1e-8, "eps_rel": 1e-8})
+    except InfeasibleError:
+        pass
+    assert seen.get("solver") == "SCS" and seen.get("eps_abs") == 1e-8
 
 
 def test_bad_experiment():

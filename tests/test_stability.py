@@ -249,3 +249,67 @@ def test_nonperiodic_default_keeps_dc_when_informative(rng):
     con = stability.nonperiodic_constraint(exp, structures.integral(0), Ms=ddmrc.qtf([0, 0.5], [1, -0.5], 1),
                                            l2=10)
     np.testing.assert_allclose(con.w, 2 * np.pi * np.arange(11) / 21)
+
+
+# --- bad input and solver reporting (issue 15) ---------------------------------------------------------------
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_empty_or_bad_frequencies(periodic):
+    G = ddmrc.qtf([0, 0.5], [1, -0.5], 1)
+    M = ddmrc.qtf([0, 0.4], [1, -0.6], 1)
+    exp = _ol(G, 5, 4) if periodic else plants.open_loop_experiment(plants.LinearPlant(G),
+                                                                      np.random.default_rng(0).standard_normal(400))
+    kw = {} if periodic else {"l2": 10}
+    with pytest.raises(InputError, match=r"`frequencies` is empty"):
+        stability.stability_constraint(exp, structures.fir(1), Ms=M, frequencies=[], **kw)
+    with pytest.raises(InputError, match=r"`frequencies` contains NaN"):
+        stability.stability_constraint(exp, structures.fir(1), Ms=M, frequencies=[np.nan], **kw)
+    with pytest.raises(ddmrc.InputTypeError, match=r"`frequencies` must be a sequence"):
+        stability.stability_constraint(exp, structures.fir(1), Ms=M, frequencies="all", **kw)
+
+
+def test_ms_equal_to_one_is_refused():
+    exp = _ol(ddmrc.qtf([0, 0.5], [1, -0.5], 1))
+    with pytest.raises(InputError, match=r"`Ms` = 1: 1 - Ms is identically zero.*no delta_N < 1"):
+        stability.periodic_constraint(exp, structures.fir(1), Ms=ddmrc.qtf([1], [1], 1))
+
+
+def test_solve_circulant_lmi_needs_open_loop_periodic_data(rng):
+    r = rng.standard_normal(60)
+    exp = Experiment(r, np.roll(r, 1))
+    M = ddmrc.qtf([0, 0.5], [1, -0.5], 1)
+    prob = ddmrc.solve.LinearProblem(np.eye(1), np.zeros(1))
+    with pytest.raises(InputError, match="open-loop periodic data; these are non-periodic"):
+        stability.solve_circulant_lmi(prob, exp, structures.fir(0), Ms=M, delta_N=0.5)
+
+
+@pytest.mark.parametrize("status", ["infeasible_inaccurate", "optimal_inaccurate"])
+def test_circulant_lmi_inaccurate_statuses(monkeypatch, status):
+    import cvxpy as cp
+
+    from ddmrc.correlation import correlation_problem
+    G = benchmarks.delay_plant()
+    M = benchmarks.delay_reference()
+    Ms = benchmarks.delay_reference(c=0.95)
+    exp = _ol(G, 5, 2)
+    K = structures.fir(0)
+    prob, _, _ = correlation_problem(exp, M, K, l1=15)
+    real = cp.Problem.solve
+
+    def patched(self, *args, **kwargs):                    # the LMI only (cvxpy's status reads _status)
+        out = real(self, *args, **kwargs)
+        if any(isinstance(c, cp.constraints.PSD) for c in self.constraints):
+            self._status = status
+        return out
+
+    monkeypatch.setattr(cp.Problem, "solve", patched)
+    if status == "optimal_inaccurate":
+        out = stability.solve_circulant_lmi(prob, exp, K, Ms=Ms, delta_N=0.999)
+        assert "optimal_inaccurate" in out.status
+    else:
+        # without a certificate the DFT form at every line decides (Theorem 3.5): Delta(1) = Ms(1) = 1 > 0.5 is
+        # certainly infeasible; with the altered Ms the LMI is feasible, so the status is reported, not trusted
+        with pytest.raises(ddmrc.InfeasibleError, match=r"smallest max_k \|Delta-hat\(w_k\)\| over all lines"):
+            stability.solve_circulant_lmi(prob, exp, K, Ms=M, delta_N=0.5)
+        with pytest.raises(ddmrc.SolverError, match=r"status 'infeasible_inaccurate'.*no certificate.*tighter"):
+            stability.solve_circulant_lmi(prob, exp, K, Ms=Ms, delta_N=0.999)
