@@ -31,6 +31,45 @@ __all__ = ["Coefficients", "coefficients", "difference_equation"]
 
 LANGUAGES = ("c", "python", "st", "text")
 
+#: Names that an IEC 61131-3 (3rd edition, 2013) Structured Text identifier may not take, upper case (ST is case
+#: insensitive): the keywords of the language (Annex C of the standard, with the Structured Text and SFC keywords),
+#: the elementary and generic data type names, and the standard functions and function blocks, whose names
+#: every programming environment reserves, and a few keywords that CODESYS-based environments add (``AND_THEN``,
+#: ``OR_ELSE``, ``VAR_STAT``, ``POINTER``, ``REFERENCE``).  Type conversions (``INT_TO_REAL``, ``TO_LREAL``,
+#: ``TRUNC_INT``, ...) are refused by pattern.
+ST_RESERVED = frozenset("""
+    ABSTRACT ACTION AND AND_THEN ARRAY AT BY CASE CLASS CONFIGURATION CONSTANT CONTINUE DO ELSE ELSIF EN ENO
+    END_ACTION END_CASE END_CLASS END_CONFIGURATION END_FOR END_FUNCTION END_FUNCTION_BLOCK END_IF END_INTERFACE
+    END_METHOD END_NAMESPACE END_PROGRAM END_REPEAT END_RESOURCE END_STEP END_STRUCT END_TRANSITION END_TYPE
+    END_VAR END_WHILE EXIT EXTENDS F_EDGE FALSE FINAL FOR FROM FUNCTION FUNCTION_BLOCK IF IMPLEMENTS INITIAL_STEP
+    INTERFACE INTERNAL INTERVAL METHOD MOD NAMESPACE NON_RETAIN NOT NULL OF ON OR OR_ELSE OVERLAP OVERRIDE PRIORITY
+    PRIVATE PROGRAM PROTECTED PUBLIC R_EDGE READ_ONLY READ_WRITE REF REF_TO REPEAT RESOURCE RETAIN RETURN SINGLE
+    STEP STRUCT SUPER TASK THEN THIS TO TRANSITION TRUE TYPE UNTIL USING VAR VAR_ACCESS VAR_CONFIG VAR_EXTERNAL
+    VAR_GLOBAL VAR_IN_OUT VAR_INPUT VAR_OUTPUT VAR_STAT VAR_TEMP WHILE WITH XOR
+    BOOL SINT INT DINT LINT USINT UINT UDINT ULINT REAL LREAL TIME LTIME DATE LDATE TIME_OF_DAY TOD LTIME_OF_DAY LTOD
+    DATE_AND_TIME DT LDATE_AND_TIME LDT STRING CHAR WCHAR BYTE WORD DWORD LWORD POINTER REFERENCE
+    ANY ANY_DERIVED ANY_ELEMENTARY ANY_MAGNITUDE ANY_NUM ANY_REAL ANY_INT ANY_UNSIGNED ANY_SIGNED ANY_DURATION
+    ANY_BIT ANY_CHARS ANY_STRING ANY_CHAR ANY_DATE
+    ABS SQRT LN LOG EXP SIN COS TAN ASIN ACOS ATAN ATAN2 ADD MUL SUB DIV EXPT MOVE SHL SHR ROL ROR SEL MAX MIN LIMIT
+    MUX GT GE EQ LE LT NE LEN LEFT RIGHT MID CONCAT INSERT DELETE REPLACE FIND TRUNC BCD_TO_INT INT_TO_BCD
+    ADD_TIME SUB_TIME MUL_TIME DIV_TIME CONCAT_DATE_TOD SPLIT_DATE SPLIT_TOD SPLIT_DT DAY_OF_WEEK
+    SR RS R_TRIG F_TRIG CTU CTD CTUD CTU_INT CTD_INT CTUD_INT TP TON TOF LTP LTON LTOF
+""".split())
+
+_ST_TYPES = ("BOOL|SINT|INT|DINT|LINT|USINT|UINT|UDINT|ULINT|REAL|LREAL|TIME|LTIME|DATE|LDATE|TIME_OF_DAY|TOD|"
+             "LTIME_OF_DAY|LTOD|DATE_AND_TIME|DT|LDATE_AND_TIME|LDT|STRING|WSTRING|CHAR|WCHAR|BYTE|WORD|DWORD|LWORD")
+_ST_CONVERSION = re.compile(rf"(?:(?:{_ST_TYPES})_)?(?:TO_|TRUNC_|BCD_TO_|TO_BCD_)(?:{_ST_TYPES})")
+
+
+def _st_reserved(name):
+    """Why ``name`` cannot name a Structured Text function block (None if it can)."""
+    up = name.upper()
+    if up in ST_RESERVED:
+        return "a reserved keyword, data type or standard function (block) name of IEC 61131-3"
+    if _ST_CONVERSION.fullmatch(up):
+        return "the name of an IEC 61131-3 type conversion function"
+    return None
+
 
 @dataclass(frozen=True)
 class Coefficients:
@@ -264,7 +303,10 @@ def difference_equation(controller, language="text", *, name="controller", incre
         and output ``u`` (LREAL).  Call ``step`` once per sample, in the order: measure, compute
         ``e``, step, apply ``u``.
     name : str
-        Identifier of the generated function block / class / functions (a valid identifier).
+        Identifier of the generated function block / class / functions (a valid identifier).  For
+        ``"st"`` it must not be, in any case, an IEC 61131-3 keyword, data type or standard function
+        (block) name (``ddmrc.export.ST_RESERVED``, e.g. ``INT``, ``REAL``, ``END_IF``, ``VAR``, ``TON``), a
+        type conversion (``INT_TO_REAL``) or a variable of the block (``e``, ``u``, ``reset``, ...).
     incremental : bool, optional
         Velocity form ``u(t) = u(t-1) + du(t)`` with ``du = (num / den') e`` and ``den = den' (1 -
         q^-1)^n_int``.  Default: True when the controller has integrators.  ``False`` writes the
@@ -316,6 +358,12 @@ def difference_equation(controller, language="text", *, name="controller", incre
             or "__" in name or name.endswith("_"):
         raise InputError(f"`name` must be an identifier (a letter, then letters, digits or single underscores), "
                          f"got {name!r}.")
+    if language == "st":
+        why = _st_reserved(name)
+        if why:
+            raise InputError(f"`name` = {name!r} is {why}: a PLC rejects FUNCTION_BLOCK {name} (Structured Text is "
+                             f"case insensitive: every spelling of {name.upper()!r} is reserved). Pick another name, "
+                             f"e.g. name={name + '_ctrl'!r}.")
     if digits is not None and (isinstance(digits, bool) or int(digits) != digits or not 1 <= digits <= 17):
         raise InputError(f"`digits` must be an integer from 1 to 17 (or None for exact), got {digits!r}.")
     co = coefficients(controller)
@@ -333,6 +381,12 @@ def difference_equation(controller, language="text", *, name="controller", incre
             raise InputError(f"`limits` must satisfy lo < hi (finite), got {limits!r}.")
         limits = (lo, hi)
     prog = _Program(co, bool(incremental), limits)
+    if language == "st":
+        clash = [v for v in ["e", "reset", "u"] + prog.states + prog.temps if v.upper() == name.upper()]
+        if clash:
+            raise InputError(f"`name` = {name!r} is also a variable of the generated function block ({clash[0]!r}; "
+                             "ST names are case insensitive). Pick another name, e.g. "
+                             f"name={name + '_ctrl'!r}.")
     Ts_text = f"Ts = {co.Ts:g} s" if co.Ts is not None else "Ts unspecified"
     desc = _describe(co, prog, Ts_text)
     return {"text": _render_text, "python": _render_python, "c": _render_c, "st": _render_st}[language](

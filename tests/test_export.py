@@ -288,3 +288,37 @@ def test_coefficients_dataclass_is_frozen():
     c = Coefficients(np.ones(1), np.ones(1))
     with pytest.raises(AttributeError):
         c.delay = 3
+
+
+# --- Structured Text names (issue 15) ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["INT", "REAL", "LREAL", "END_IF", "VAR", "VAR_INPUT", "FUNCTION_BLOCK", "TRUE",
+                                  "int", "Real", "End_If", "TON", "R_TRIG", "SQRT", "LIMIT", "MOD", "INT_TO_REAL",
+                                  "TO_LREAL", "TRUNC_DINT", "DATE_AND_TIME"])
+def test_structured_text_refuses_reserved_names(name):
+    K = controller("integral5")
+    with pytest.raises(InputError, match=rf"`name` = {name!r} is .*IEC 61131-3.*Pick another name"):
+        difference_equation(K, "st", name=name)
+    difference_equation(K, "c", name=name.lower())           # fine in C: int_state, int_init, int_step
+    difference_equation(K, "python", name=name.lower())
+
+
+@pytest.mark.parametrize("name", ["e", "U", "reset", "du"])
+def test_structured_text_refuses_the_blocks_own_variables(name):
+    with pytest.raises(InputError, match=r"also a variable of the generated function block"):
+        difference_equation(controller("integral5"), "st", name=name)
+
+
+@pytest.mark.parametrize("name", ["K_flex", "GO_TO_HOME", "INTEGRAL", "Real_ctrl", "pi1"])
+def test_structured_text_accepts_ordinary_names(name):
+    assert f"FUNCTION_BLOCK {name}\n" in difference_equation(controller("integral5"), "st", name=name)
+
+
+def test_reserved_list_holds_the_keywords_and_types():
+    from ddmrc.export import ST_RESERVED
+    for word in ("IF", "THEN", "ELSE", "ELSIF", "END_IF", "CASE", "OF", "FOR", "TO", "BY", "DO", "WHILE", "REPEAT",
+                 "UNTIL", "EXIT", "RETURN", "VAR", "END_VAR", "VAR_OUTPUT", "VAR_IN_OUT", "CONSTANT", "RETAIN",
+                 "BOOL", "SINT", "INT", "DINT", "LINT", "UINT", "UDINT", "REAL", "LREAL", "TIME", "STRING", "BYTE",
+                 "WORD", "DWORD", "LWORD", "ANY_REAL", "AND", "OR", "XOR", "NOT", "MOD"):
+        assert word in ST_RESERVED
+    assert all(w == w.upper() for w in ST_RESERVED)
