@@ -7,6 +7,7 @@ unchanged); a tqdm bar shows progress.  :func:`memory` gives a joblib cache for 
 simulations.
 """
 
+import numbers
 import os
 from contextlib import nullcontext
 from pathlib import Path
@@ -14,9 +15,23 @@ from pathlib import Path
 import numpy as np
 from joblib import Memory, Parallel, delayed, parallel_config
 
-from .exceptions import InputError
+from .exceptions import InputError, InputTypeError
 
 __all__ = ["run", "child_seed", "memory", "cache_dir", "binomial_interval"]
+
+
+def _check_seed(seed, name="seed"):
+    """A root seed for numpy's SeedSequence: a non-negative integer (or a sequence of them, or None)."""
+    values = seed if isinstance(seed, (list, tuple)) else [seed]
+    if seed is None:
+        return
+    for v in values:
+        bad_type = isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral)
+        if bad_type or v < 0:
+            err = InputTypeError if bad_type else InputError
+            raise err(f"`{name}` must be a non-negative integer (the root of numpy's SeedSequence, fixed before "
+                      f"looking at any result), got {type(seed).__name__} {seed!r}. Use e.g. {name}=0, or "
+                      f"{name}=abs(int(x)) for a value derived from something else.")
 
 
 def child_seed(seed, i, n_runs=None):
@@ -45,6 +60,9 @@ def child_seed(seed, i, n_runs=None):
     >>> child_seed(0, 3).spawn_key
     (3,)
     """
+    _check_seed(seed)
+    if isinstance(i, (bool, np.bool_)) or not isinstance(i, numbers.Integral) or i < 0:
+        raise InputError(f"`i` must be a non-negative integer run index, got {i!r}.")
     return np.random.SeedSequence(seed).spawn(i + 1)[i]
 
 
@@ -63,9 +81,10 @@ def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=N
     *args
         Passed to ``fn`` after the seed sequence.
     seed : int
-        Root seed, fixed before looking at any result.
+        Root seed (a non-negative integer), fixed before looking at any result.
     n_jobs : int
-        Parallel workers (1: in process; -1: all cores, or all workers of a Dask cluster).
+        Parallel workers, a nonzero integer (1: in process; -1: all cores, or all workers of a Dask
+        cluster; -2: all but one, as in joblib).
     progress : bool
         Show a tqdm progress bar.
     desc : str, optional
@@ -88,8 +107,11 @@ def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=N
 
     Raises
     ------
+    InputTypeError
+        If ``fn`` is not callable, or ``seed`` or ``n_jobs`` is not an integer.
     InputError
-        If ``n_runs`` is not a positive integer, or ``backend="dask"`` finds no Dask client.
+        If ``n_runs`` is not a positive integer, ``seed`` is negative, ``n_jobs`` is zero, or
+        ``backend="dask"`` finds no Dask client.
 
     Notes
     -----
@@ -105,8 +127,19 @@ def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=N
     >>> len(out)
     3
     """
-    if int(n_runs) != n_runs or n_runs < 1:
+    if not callable(fn):
+        raise InputTypeError(f"`fn` must be a callable taking a numpy SeedSequence first (e.g. a function "
+                             f"`def one_run(ss, ...)`), got {type(fn).__name__} {fn!r}. The call is "
+                             "run(fn, n_runs, *args, seed=..., ...).")
+    if (isinstance(n_runs, (bool, np.bool_)) or not isinstance(n_runs, (numbers.Integral, numbers.Real))
+            or not np.isfinite(n_runs) or int(n_runs) != n_runs or n_runs < 1):
         raise InputError(f"`n_runs` must be a positive integer, got {n_runs!r}.")
+    _check_seed(seed)
+    if n_jobs is not None and (isinstance(n_jobs, (bool, np.bool_)) or not isinstance(n_jobs, numbers.Integral)
+                               or n_jobs == 0):
+        err = InputError if isinstance(n_jobs, numbers.Integral) and not isinstance(n_jobs, bool) else InputTypeError
+        raise err(f"`n_jobs` must be a nonzero integer: the number of parallel workers (1: in this process, "
+                  f"-1: all cores, -2: all but one, ...), got {n_jobs!r}.")
     seeds = np.random.SeedSequence(seed).spawn(int(n_runs))
     params = dict(backend_params or {})
     if backend is not None and not isinstance(backend, str):

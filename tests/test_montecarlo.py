@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.stats import binomtest
 
-from ddmrc import InputError, montecarlo
+from ddmrc import InputError, InputTypeError, montecarlo
 
 
 def draw(ss, n=3, scale=1.0):
@@ -139,3 +139,34 @@ def test_cache_dir_is_in_the_repository_root_or_where_the_environment_says(monke
     from ddmrc.plants import fammdd
 
     assert fammdd.cache_location() == str(tmp_path / "other" / "fammdd")
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    (dict(fn=42), InputTypeError, r"`fn` must be a callable.*got int 42"),
+    (dict(fn="draw"), InputTypeError, r"`fn` must be a callable"),
+    (dict(seed=-1), InputError, r"`seed` must be a non-negative integer.*got int -1"),
+    (dict(seed=1.5), InputTypeError, r"`seed` must be a non-negative integer.*got float 1.5"),
+    (dict(seed=[1, -2]), InputError, r"`seed`"),
+    (dict(n_jobs=0), InputError, r"`n_jobs` must be a nonzero integer"),
+    (dict(n_jobs=2.5), InputTypeError, r"`n_jobs` must be a nonzero integer"),
+    (dict(n_jobs=True), InputTypeError, r"`n_jobs`"),
+])
+def test_run_bad_arguments(kwargs, exc, match):
+    kw = dict(fn=draw, progress=False)
+    kw.update(kwargs)
+    with pytest.raises(exc, match=match):
+        montecarlo.run(kw.pop("fn"), 2, **kw)
+
+
+def test_run_accepts_seed_sequences_and_numpy_integers():
+    a = montecarlo.run(draw, 2, seed=np.int64(3), progress=False)
+    b = montecarlo.run(draw, 2, seed=3, progress=False)
+    np.testing.assert_array_equal(a, b)
+    assert len(montecarlo.run(draw, 2, seed=[1, 2], progress=False)) == 2
+
+
+def test_child_seed_bad_arguments():
+    with pytest.raises(InputError, match="`seed`"):
+        montecarlo.child_seed(-1, 0)
+    with pytest.raises(InputError, match="`i`"):
+        montecarlo.child_seed(0, -1)
