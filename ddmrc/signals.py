@@ -15,7 +15,7 @@ Everything is computed with FFTs; nothing loops over samples and lags.
 import numpy as np
 from scipy import signal
 
-from .exceptions import InputError
+from .exceptions import InputError, InputTypeError
 
 __all__ = [
     "prbs", "multisine", "periodic", "period_average", "periodic_xcorr", "periodic_spectrum",
@@ -24,7 +24,20 @@ __all__ = [
 
 
 def _vector(x, name):
-    a = np.asarray(x, dtype=float)
+    if isinstance(x, (str, bytes)):
+        raise InputTypeError(f"`{name}` is a {type(x).__name__} ({x[:40]!r}); give the samples as an array of numbers.")
+    try:
+        a = np.asarray(x)
+        if a.dtype.kind == "c":
+            if np.any(a.imag != 0):
+                raise InputError(f"`{name}` is complex (imaginary part up to {np.abs(a.imag).max():.3g}): give a real "
+                                 f"signal (np.real({name}) if the imaginary part is rounding).")
+            a = a.real
+        a = a.astype(float)
+    except (TypeError, ValueError) as err:
+        if isinstance(err, InputError):
+            raise
+        raise InputTypeError(f"`{name}` must be an array of numbers, one sample per time step ({err}).") from None
     if a.ndim != 1:
         a = np.squeeze(a)
     if a.ndim != 1 or a.size == 0:

@@ -225,3 +225,14 @@ def test_snr_noise_std(rng):
     for bad in (0, -1, np.inf, np.nan):
         with pytest.raises(InputError, match="`snr`"):
             signals.snr_noise_std(y0, bad)
+
+
+def test_signal_arguments_must_be_real_numbers():
+    with pytest.raises(ddmrc.InputTypeError, match=r"`x` is a str"):
+        signals.xcorr("abc", np.ones(3), 1)
+    with pytest.raises(InputError, match=r"`x` is complex.*np\.real\(x\)"):
+        signals.xcorr(np.ones(4) + 1j, np.ones(4), 1)
+    ones = np.ones(4)
+    np.testing.assert_array_equal(signals.xcorr(ones + 0j, ones, 1), signals.xcorr(ones, ones, 1))
+    with pytest.raises(ddmrc.InputTypeError, match=r"`x` must be an array of numbers"):
+        signals.xcorr([object()] * 4, np.ones(4), 1)
