@@ -158,8 +158,7 @@ def _not_periodic(x, P, label, offset=0):
     hint = (f" `r` repeats every {found} samples: period={found}?" if found is not None else
             " `r` does not repeat within the record: for non-periodic data leave `period` out.")
     return (f"{label} is not periodic with period {P}: period {k} (samples {offset + k * P}:{offset + (k + 1) * P}) "
-            f"differs from the first by up to {diff[k]:.3g}.{hint} Periodic data (T assumption A5) repeat the same "
-            "excitation in every period.")
+            f"differs from the first by up to {diff[k]:.3g}.{hint}")
 
 
 # --- CSV files -------------------------------------------------------------------------------------------------
