@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ddmrc import Experiment, InputError, signals
+from ddmrc import Experiment, InputError, InputTypeError, signals
 
 
 @pytest.fixture
@@ -151,3 +151,57 @@ def test_u2_must_equal_u1_plus_r(rng, r):
     # the tolerance is relative: the same signals in other units
     with pytest.raises(InputError, match=r"`u2` must equal `u1 \+ r`"):
         Experiment(1e-9 * r, y, u1=1e-9 * u1, u2=1e-9 * (u1 + r) + 1e-12)
+
+
+# --- bad input (issue 15) -----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("x, exc, match", [
+    ("abc", InputTypeError, r"`r` is a str .*Experiment\.from_csv"),
+    (b"ab", InputTypeError, r"`r` is a bytes"),
+    (["a", "b", "c"], InputTypeError, r"`r` must be an array of numbers.*str"),
+    ([object()] * 3, InputTypeError, r"`r` must be an array of numbers.*object"),
+    ([[1, 2], [3]], InputTypeError, r"`r` must be an array of numbers"),
+    (np.array([1, 2, 3]) * 1j, InputError, r"`r` is complex \(imaginary part up to 3, at sample 2\)"),
+    (np.array([1.0, -1.0, 2.0]) * 1e61, InputError, r"`r` reaches 2e\+61.*overflow"),
+    (np.array([1.0, -1.0, 2.0]) * 1e-61, InputError, r"`r` reaches 2e-61.*underflow"),
+])
+def test_bad_signal_values(x, exc, match):
+    with pytest.raises(exc, match=match):
+        Experiment(x, np.ones(3))
+
+
+def test_signals_with_a_rounding_level_imaginary_part_are_real(r):
+    e = Experiment(r + 1e-17j, r.astype(complex))
+    assert e.r.dtype == float and e.y.dtype == float
+
+
+def test_scale_limits_are_wide():
+    r = signals.prbs(5, periods=2)
+    for s in (1e-50, 1e-12, 1e12, 1e50):
+        Experiment(s * r, s * np.roll(r, 1), period=31)
+
+
+@pytest.mark.parametrize("Ts, exc", [("0.1", InputTypeError), (None, InputTypeError), ([0.1], InputTypeError),
+                                     (True, InputTypeError), (-1.0, InputError), (np.inf, InputError)])
+def test_bad_sampling_time(r, Ts, exc):
+    with pytest.raises(exc, match="`Ts`"):
+        Experiment(r, r, Ts=Ts)
+
+
+def test_numpy_scalars_are_accepted(r):
+    e = Experiment(r, r, Ts=np.float32(0.5), period=np.int64(31))
+    assert e.Ts == 0.5 and isinstance(e.Ts, float) and e.period == 31 and isinstance(e.period, int)
+    with pytest.raises(InputError, match="`period` must be an integer"):
+        Experiment(r, r, period=np.nan)
+
+
+def test_period_is_checked_in_the_constructor(rng):
+    x = rng.standard_normal(93)
+    with pytest.raises(InputError, match=r"`r` is not periodic with period 31: period 1 \(samples 31:62\).*leave "
+                                         r"`period` out"):
+        Experiment(x, x, period=31)
+    r2 = signals.prbs(5, periods=6)                           # period 31, declared as 62: fine (it repeats)
+    Experiment(r2, r2, period=62)
+    with pytest.raises(InputError, match=r"not periodic with period 6.*repeats every 31 samples: period=31\?"):
+        Experiment(r2, r2, period=6)
+    Experiment(x[:31], x[:31], period=31)                     # one period: nothing to compare
