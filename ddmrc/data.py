@@ -76,7 +76,7 @@ def _signal(x, name, N=None):
             raise InputTypeError(f"`{name}` must be an array of numbers, one sample per time step; it holds "
                                  f"{a.dtype.name} values (e.g. {a.ravel()[:1].tolist()}). Convert them to floats "
                                  "first (text read from a file: Experiment.from_csv does it).") from None
-    a = np.array(a, dtype=float)
+    a = np.ascontiguousarray(a, dtype=float)        # no second copy of a float array
     if a.ndim > 1:
         a = np.squeeze(a)
     if a.ndim != 1:
