@@ -46,7 +46,8 @@ from .vrft import vrft
 __all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
            "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
            "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds",
-           "validate", "validation", "eiv", "pem", "inverse_controller", "box_jenkins", "oe", "model_based", "fir_model",
+           "validate", "validation", "eiv", "pem", "inverse_controller", "box_jenkins", "oe", "model_based",
+           "fir_model",
            "identification", "modelbased", "accuracy", "ift", "IFTResult", "report", "precision", "export"]
 
 __version__ = "0.1.0"

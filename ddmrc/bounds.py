@@ -1563,7 +1563,7 @@ class BoundDesign:
 
 _CLARABEL = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9}
 _OK = ("optimal", "optimal_inaccurate")
-_INFEASIBLE = ("infeasible", "infeasible_inaccurate")
+_INFEASIBLE = ("infeasible",)          # "infeasible_inaccurate" certifies nothing: a SolverError names it
 
 
 def _solve(prob, solver, options):

@@ -31,7 +31,7 @@ from .signals import windowed_spectrum
 from .solve import LinearProblem, solve_problem, solver_tolerance
 from .stability import check_delta_N, solve_circulant_lmi, stability_constraint
 from .structures import Structure
-from .systems import _check_one_minus, _polyval_q, as_tf, check_model, is_stable, one_minus, qcoeffs
+from .systems import _polyval_q, as_tf, check_model, check_one_minus, is_stable, one_minus, qcoeffs
 
 __all__ = ["cbt", "correlation_problem"]
 
@@ -219,7 +219,7 @@ def correlation_problem(experiment, M, structure, *, l1, F=None, instruments="tw
     """
     l1, lags = _check_common(experiment, structure, l1, instruments)
     mn, md = check_model(M, experiment.Ts, "M")
-    _check_one_minus(mn, md, "M")
+    check_one_minus(mn, md, "M")
     if experiment.periodic:
         prob, lname = _periodic_problem(experiment, mn, md, structure, lags, L, F)
     else:

@@ -36,7 +36,7 @@ from .results import tuning_result
 from .solve import LinearProblem, solve_problem
 from .stability import check_delta_N, stability_constraint
 from .structures import Structure
-from .systems import _polyval_q, check_model, one_minus, polymul
+from .systems import _polyval_q, check_model, check_one_minus, one_minus, polymul
 
 __all__ = ["eiv", "eiv_problem"]
 
@@ -61,6 +61,7 @@ def _check_inputs(experiment, M, structure, method):
                          "scheme of T Fig 2.1 (stable plant, u = r, T §5.1). Run an open-loop experiment, or "
                          "use ddmrc.cbt for closed-loop data.")
     mn, md = check_model(M, experiment.Ts, "M")
+    check_one_minus(mn, md, "M")
     onum, oden = one_minus(mn, md)
     # K(rho)(1 - M) must be a stable filter: as many zeros of 1 - M at 1 as the structure has integrators
     structure.freqresp_times(np.zeros(1), onum, oden, name="1 - M")

@@ -86,7 +86,17 @@ from .results import tuning_result
 from .solve import SolveOutcome, _blas_limits
 from .stability import stability_constraint
 from .structures import Structure
-from .systems import _polyval_q, _roots_q, as_tf, check_model, one_minus, qcoeffs, qtf, remove_unit_roots
+from .systems import (
+    _polyval_q,
+    _roots_q,
+    as_tf,
+    check_model,
+    check_one_minus,
+    one_minus,
+    qcoeffs,
+    qtf,
+    remove_unit_roots,
+)
 
 __all__ = ["BJResult", "box_jenkins", "oe", "pem", "inverse_controller"]
 
@@ -743,6 +753,7 @@ def _setup(experiment, M, structure, noise, cyclic, name):
                          "Use ddmrc.cbt for closed-loop data.")
     nc, nd = _noise_orders(noise)
     mn, md = check_model(M, experiment.Ts, "M")
+    check_one_minus(mn, md, "M")
     onum, oden = one_minus(mn, md)
     structure._reduce_filter(onum, "1 - M")            # raises if 1 - M lacks the zeros at 1 the integrators need
     cyc = experiment.periodic if cyclic is None else bool(cyclic)

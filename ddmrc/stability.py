@@ -20,7 +20,7 @@ import numpy as np
 from .exceptions import InputError, InputTypeError
 from .signals import windowed_spectrum
 from .solve import StabilityConstraint
-from .systems import _check_one_minus, _polyval_q, check_model, lsim, one_minus, unit_root_multiplicity
+from .systems import _polyval_q, check_model, check_one_minus, lsim, one_minus, unit_root_multiplicity
 
 __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
            "solve_circulant_lmi", "lmi_memory_bytes", "default_lines", "check_delta_N"]
@@ -183,7 +183,7 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
     X = F["U2"] if (exp.closed_loop and use_ms) else R
     if use_ms:
         msn, msd = check_model(Ms, exp.Ts, "Ms")
-        _check_one_minus(msn, msd, "Ms")
+        check_one_minus(msn, msd, "Ms")
         onum, oden = one_minus(msn, msd)
     if frequencies is None:
         k = default_lines(X, n_int_excluded=(not use_ms and structure.n_int > 0))
@@ -262,7 +262,7 @@ def nonperiodic_constraint(experiment, structure, *, delta_N=None, Ms=None, l2, 
     w = None if frequencies is None else _frequencies(frequencies)
     if use_ms:
         msn, msd = check_model(Ms, exp.Ts, "Ms")
-        _check_one_minus(msn, msd, "Ms")
+        check_one_minus(msn, msd, "Ms")
         onum, oden = one_minus(msn, msd)
         if w is None and _dc_fixed(structure, onum):
             w = 2 * np.pi * np.arange(1, l2 + 1) / (2 * l2 + 1)

@@ -21,7 +21,7 @@ from .exceptions import InputError, InputTypeError
 __all__ = [
     "qtf", "qcoeffs", "as_tf", "freqresp", "polymul", "polyadd", "unit_root_multiplicity",
     "remove_unit_roots", "is_stable", "is_proper", "is_strictly_proper", "closed_loop",
-    "characteristic_polynomial", "is_stabilizing", "lsim", "lsim_periodic", "freq_grid",
+    "characteristic_polynomial", "is_stabilizing", "check_one_minus", "lsim", "lsim_periodic", "freq_grid",
     "dft_frequencies", "h2norm2", "hinfnorm", "check_model", "one_minus", "check_noise_model",
 ]
 
@@ -791,8 +791,27 @@ def check_model(M, Ts, name="M"):
     return b, a
 
 
-def _check_one_minus(num, den, name="M"):
-    """Refuse a model with ``1 - M`` identically zero (``M = 1``): every error signal of T then vanishes."""
+def check_one_minus(num, den, name="M"):
+    """Refuse a reference model with ``1 - M`` identically zero (``M = 1``).
+
+    Parameters
+    ----------
+    num, den : array_like
+        q^-1 coefficients of the model (e.g. from :func:`check_model`).
+    name : str
+        Its argument name (``"M"`` or ``"Ms"``), for the message.
+
+    Raises
+    ------
+    InputError
+        If ``1 - M`` vanishes identically: every error signal of T then vanishes.
+
+    Notes
+    -----
+    T §2.1: the reference model is strictly proper (at least one sample of delay), so ``1 - M`` is not
+    zero; with ``M = 1`` the criterion (2.1) and the regressors ``K(rho)(1 - M) y`` vanish, and for ``Ms``
+    the stability error ``Delta = Ms - K(1 - Ms)G`` of (3.2) is 1 for every controller.
+    """
     onum, _ = one_minus(num, den)
     if not np.any(onum):
         what = ("the stability error Delta(rho) = Ms - K(rho)(1 - Ms)G is then 1 for every controller, so no "

@@ -63,7 +63,18 @@ from .results import TuningResult, tuning_result
 from .solve import LinearProblem, solve_problem
 from .stability import check_delta_N, stability_constraint
 from .structures import Structure
-from .systems import _polyval_q, _roots_q, _trim, as_tf, check_model, is_stable, one_minus, polymul, qcoeffs
+from .systems import (
+    _polyval_q,
+    _roots_q,
+    _trim,
+    as_tf,
+    check_model,
+    check_one_minus,
+    is_stable,
+    one_minus,
+    polymul,
+    qcoeffs,
+)
 
 __all__ = ["vrft", "vrft_problem"]
 
@@ -107,6 +118,7 @@ def _proportional(a, b):
 def _filters(M, L, L_convention, Ts):
     """Check ``M``, ``L`` and the convention; return the filters in ddmrc's convention."""
     mn, md = check_model(M, Ts, "M")
+    check_one_minus(mn, md, "M")
     if L_convention is not None and L_convention not in _CONVENTIONS:
         raise InputError(f"`L_convention` must be 'ddmrc' (L filters M u - K(rho)(1 - M) y) or 'campi' (L filters "
                          f"the virtual-reference error u - K(rho)(M^-1 - 1) y, as PythonVRFT and pyvrft), got "

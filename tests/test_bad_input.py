@@ -340,3 +340,15 @@ def test_scipy_dlti_with_another_dt(periodic):
 
 def G_step(n):
     return signal.lfilter([0, 0.1], [1, -0.9], np.ones(n))
+
+
+def test_reference_model_one_in_vrft_and_eiv_names_the_cause():
+    """M = 1 (1 - M identically zero) in the other estimators too, not only in cbt (issue 15)."""
+    import ddmrc
+    from ddmrc import plants, signals, structures
+
+    G = ddmrc.qtf([0, 0.1], [1, -0.9], 1.0)
+    exp = plants.open_loop_experiment(plants.LinearPlant(G), signals.prbs(6, 2), period=63)
+    for fn in (ddmrc.vrft, ddmrc.eiv):
+        with pytest.raises(ddmrc.InputError, match="1 - M is identically zero"):
+            fn(exp, ddmrc.qtf([1.0], [1.0], 1.0), structures.integral(1))

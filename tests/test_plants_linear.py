@@ -61,8 +61,10 @@ def test_measurement_noise_in_step_protocol():
 
 def test_linear_plant_bad_input():
     G = ddmrc.qtf([0, 1.0], [1.0, -0.5], 1)
-    with pytest.raises(InputError, match="`H` must be stable"):
+    with pytest.raises(InputError, match="`H` is not stable"):
         LinearPlant(G, H=ddmrc.qtf([1.0], [1.0, -1.2], 1))
+    with pytest.raises(InputError, match="`H` is not monic.*divide `H` by 2"):      # issue 15: T assumption A2
+        LinearPlant(G, H=ddmrc.qtf([2.0, 0.5], [1.0, -0.5], 1))
     with pytest.raises(InputError, match="`H` has dt=0.5"):
         LinearPlant(G, H=ddmrc.qtf([1.0], [1.0, -0.2], 0.5))
     with pytest.raises(InputError, match="`noise_std`"):

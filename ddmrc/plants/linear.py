@@ -4,7 +4,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import InputError
-from ..systems import as_tf, is_stable, qcoeffs
+from ..systems import as_tf, check_noise_model, qcoeffs
 
 __all__ = ["LinearPlant", "LTIFilter"]
 
@@ -119,9 +119,7 @@ class LinearPlant:
     def __init__(self, G, *, H=None, noise_std=0.0):
         self.G = as_tf(G, name="G")
         self.Ts = float(self.G.dt)
-        self.H = None if H is None else as_tf(H, self.Ts, "H")
-        if self.H is not None and not is_stable(self.H):
-            raise InputError("the noise model `H` must be stable.")
+        self.H = None if H is None else check_noise_model(H, self.Ts, "H")     # monic, stable, stable inverse (A2)
         if not np.isfinite(noise_std) or noise_std < 0:
             raise InputError(f"`noise_std` must be a non-negative number, got {noise_std!r}.")
         self.noise_std = float(noise_std)
