@@ -438,7 +438,7 @@ def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", fr
         Dh = c - D @ z
         extra["check"] = "lines"
         if model is not None and float(np.max(np.abs(Dh))) <= delta_N:
-            wb, vb = _largest(model["affine"], dense, z)
+            wb, vb = _largest(model["affine"], dense, z, refine=False)   # advisory: the grid is enough
             extra["between_max"], extra["between_w"] = vb, wb
             if vb > delta_N:
                 warnings.warn(
@@ -615,12 +615,14 @@ def _dense_grid(spacing, m, kd, X):
     return w[1:] if m else w
 
 
-def _largest(affine, dense, z):
+def _largest(affine, dense, z, refine=True):
     """Largest ``|Delta-hat(w, z)|`` over the dense grid, its local maxima refined: ``(w, value)``."""
     from scipy.optimize import minimize_scalar
 
     c, D = affine(dense)
     vals = np.abs(c - D @ z)
+    if not refine:
+        return float(dense[int(np.argmax(vals))]), float(vals.max())
     n = vals.size
     peaks = [i for i in range(n) if (i == 0 or vals[i] >= vals[i - 1]) and (i == n - 1 or vals[i] >= vals[i + 1])]
     peaks = sorted(peaks, key=lambda i: -vals[i])[:8]

@@ -28,7 +28,7 @@ GROUPS = {"fammdd": ["ch02_fammdd", "compare_ift_cbt", "paper_fammdd"]}
 # Execution time with cold simulation caches, seconds, two notebooks at a time on 2 cores (make nbval,
 # 2026-12-18).  Only the order of the groups depends on it; a notebook missing here starts after the others.
 EXPECTED_SECONDS = {
-    "fammdd": 420, "ch05_accuracy": 165, "ch04_stability_test": 95, "ch03_closed_loop": 50,
+    "fammdd": 420, "ch04_stability_test": 200, "ch05_accuracy": 165, "ch03_closed_loop": 50,
     "ch03_flexible_transmission": 45, "ch03_delay": 45, "ch02_identification": 40, "ch03_torsional": 40,
     "ch03_finite_data": 20, "ift_bindi": 7, "own_data": 4,
 }
