@@ -51,7 +51,7 @@ import numpy as np
 
 from .exceptions import InputError, InputTypeError
 from .structures import Structure
-from .systems import _polyval_q, as_tf, check_model, is_stable, one_minus, polymul, qcoeffs
+from .systems import polyval_q, as_tf, check_model, is_stable, one_minus, polymul, qcoeffs
 
 __all__ = ["optimal_rho", "SpectralTerms", "spectral_terms", "p_p", "p_i", "p_iv", "p_c", "p_eiv", "p_m",
            "covariances"]
@@ -98,7 +98,7 @@ def _excitation(excitation, Ts, n_grid):
         if not is_stable((fb, fa)):
             raise InputError("the excitation filter `excitation` must be stable (r = F e, e white with unit variance).")
         w = _grid(n_grid)
-        return w, np.full(w.size, 1.0 / n_grid), np.abs(_polyval_q(fb, w) / _polyval_q(fa, w)) ** 2, False
+        return w, np.full(w.size, 1.0 / n_grid), np.abs(polyval_q(fb, w) / polyval_q(fa, w)) ** 2, False
     x = np.asarray(excitation, dtype=float)
     if x.ndim != 1 or x.size < 3 or not np.all(np.isfinite(x)):
         raise InputError("`excitation` must be None (white, unit variance), a stable shaping filter, or one period of "
@@ -173,10 +173,10 @@ def optimal_rho(G, M, structure, *, F=None, excitation=None, n_grid=1 << 14):
     Fw = 1.0
     if F is not None:
         fb, fa = qcoeffs(as_tf(F, Ts, "F"))
-        Fw = _polyval_q(fb, w) / _polyval_q(fa, w)
-    a = Fw * _polyval_q(polymul(onum, mn), w) / _polyval_q(polymul(oden, md), w)
+        Fw = polyval_q(fb, w) / polyval_q(fa, w)
+    a = Fw * polyval_q(polymul(onum, mn), w) / polyval_q(polymul(oden, md), w)
     B = structure.freqresp_times(w, polymul(onum, onum), polymul(oden, oden), name="(1 - M)^2")
-    B = B * (Fw * _polyval_q(bg, w) / _polyval_q(ag, w))
+    B = B * (Fw * polyval_q(bg, w) / polyval_q(ag, w))
     sq = np.sqrt(wt * Phi)
     A = np.vstack([(B * sq).real.T, (B * sq).imag.T])
     rhs = np.concatenate([(a * sq).real, (a * sq).imag])
@@ -306,8 +306,8 @@ def spectral_terms(G, M, structure, *, sigma2=1.0, Hv=None, excitation=None, n_g
     wc = _grid(n_grid)
     # Case C1 check: J(rho_0) against ||(1 - M) M||^2
     o2n, o2d = polymul(onum, onum), polymul(oden, oden)
-    a = _polyval_q(polymul(onum, mn), wc) / _polyval_q(polymul(oden, md), wc)
-    Gc = _polyval_q(bg, wc) / _polyval_q(ag, wc)
+    a = polyval_q(polymul(onum, mn), wc) / polyval_q(polymul(oden, md), wc)
+    Gc = polyval_q(bg, wc) / polyval_q(ag, wc)
     B0c = structure.freqresp_times(wc, o2n, o2d, name="(1 - M)^2") * Gc
     J0 = float(np.mean(np.abs(a - rho0 @ B0c) ** 2))
     ref = float(np.mean(np.abs(a) ** 2))
@@ -318,8 +318,8 @@ def spectral_terms(G, M, structure, *, sigma2=1.0, Hv=None, excitation=None, n_g
                          "T (5.33)), or a richer structure.")
 
     def responses(w):
-        Gw = _polyval_q(bg, w) / _polyval_q(ag, w)
-        Hw = _polyval_q(hb, w) / _polyval_q(ha, w)
+        Gw = polyval_q(bg, w) / polyval_q(ag, w)
+        Hw = polyval_q(hb, w) / polyval_q(ha, w)
         Bv = structure.freqresp_times(w, o2n, o2d, name="(1 - M)^2") * Hw       # beta (1 - M)^2 H_v
         B0 = Bv * (Gw / Hw)                                                      # beta (1 - M)^2 G
         Hs = rho0 @ Bv                                                           # H* = K* (1 - M)^2 H_v
@@ -450,8 +450,8 @@ def p_i(G=None, M=None, structure=None, *, sigma2=1.0, Hv=None, excitation=None,
     w, wt, Phi = t._w, t._wt, t._Phi
     Nb = structure.freqresp_times(w, polymul(*([[1.0, -1.0]] * structure.n_int)), [1.0], name="1")
     KM = t.rho0 @ structure.freqresp_times(w, onum, oden, name="1 - M")      # K*(1 - M), finite at DC
-    Mw = _polyval_q(mn, w) / _polyval_q(md, w)
-    Hw = _polyval_q(hb, w) / _polyval_q(ha, w)
+    Mw = polyval_q(mn, w) / polyval_q(md, w)
+    Hw = polyval_q(hb, w) / polyval_q(ha, w)
     X = Nb / (t.rho0 @ Nb) * (Mw / (KM * Hw))                               # psi / H_i* per unit r
     C = _herm(X, wt * Phi)
     P = t.sigma2 * _inv(C, "the information matrix of (5.13)")

@@ -676,7 +676,7 @@ def km_realisation(structure, M, Ts=None):
     Ts = structure.Ts if Ts is None else Ts
     mn, md = check_model(M, Ts, "M")
     onum, oden = one_minus(mn, md)
-    fred = structure._reduce_filter(onum, "1 - M")
+    fred = structure.reduce_filter(onum, "1 - M")
     den = polymul(oden, structure.den)
     nums = np.array([polymul(row, fred) for row in structure.nums])
     A, B, C, D = _controllable_form(nums, den)
@@ -708,7 +708,7 @@ def km_hinfnorm(structure, M, rho, n=1 << 14):
     ``(1 - M)K(rho)``, (3.6)).
     """
     onum, oden = one_minus(*check_model(M, None, "M"))
-    fred = structure._reduce_filter(onum, "1 - M")
+    fred = structure.reduce_filter(onum, "1 - M")
     num = polymul(np.asarray(rho, dtype=float) @ structure.nums, fred)
     return hinfnorm((num, polymul(oden, structure.den)), n)[0]
 
@@ -1225,10 +1225,10 @@ def delta_impulse(Ms, G, K, n):
     """
     from scipy.signal import lfilter
 
-    from .evaluation import _delta_tf, _stable_den
+    from .evaluation import delta_tf, stable_den
     n = _integer(n, "n")
-    num, den = _delta_tf(Ms, G, K)
-    if not _stable_den(den):
+    num, den = delta_tf(Ms, G, K)
+    if not stable_den(den):
         raise InputError("Delta = Ms - K(1 - Ms)G is unstable for this controller: no A, gamma < 1 exist "
                          "(Condition 1 of Theorem 3.1 fails).")
     u = np.zeros(n)
@@ -1260,9 +1260,9 @@ def delta_response(Ms, G, K, w):
     -----
     ``Delta(rho)`` of Theorem 3.1, what ``Delta-hat`` of (3.15) or (3.32) estimates.
     """
-    from .evaluation import _delta_tf
+    from .evaluation import delta_tf
     from .systems import freqresp
-    return freqresp(_delta_tf(Ms, G, K), np.asarray(w, dtype=float))
+    return freqresp(delta_tf(Ms, G, K), np.asarray(w, dtype=float))
 
 
 def derivative_bound(d):

@@ -31,7 +31,7 @@ from .signals import windowed_spectrum
 from .solve import LinearProblem, solve_problem, solver_tolerance
 from .stability import check_delta_N, solve_circulant_lmi, stability_constraint
 from .structures import Structure
-from .systems import _polyval_q, as_tf, check_model, check_one_minus, is_stable, one_minus, qcoeffs
+from .systems import polyval_q, as_tf, check_model, check_one_minus, is_stable, one_minus, qcoeffs
 
 __all__ = ["cbt", "correlation_problem"]
 
@@ -78,7 +78,7 @@ def _filter_response(F, w, Ts, name="F"):
     if F is None:
         return np.ones_like(w, dtype=complex)
     b, a = _filter_coeffs(F, Ts, name)
-    return _polyval_q(b, w) / _polyval_q(a, w)
+    return polyval_q(b, w) / polyval_q(a, w)
 
 
 def _periodic_problem(exp, mn, md, structure, lags, L, F):
@@ -91,8 +91,8 @@ def _periodic_problem(exp, mn, md, structure, lags, L, F):
     X = D["U2"] if exp.closed_loop else R
     w = 2 * np.pi * np.arange(Np) / Np
     onum, oden = one_minus(mn, md)
-    Mw = _polyval_q(mn, w) / _polyval_q(md, w)
-    oneM = _polyval_q(onum, w) / _polyval_q(oden, w)
+    Mw = polyval_q(mn, w) / polyval_q(md, w)
+    oneM = polyval_q(onum, w) / polyval_q(oden, w)
     Fw = _filter_response(F, w, exp.Ts)
     if isinstance(L, str) and L == "exact":
         # (2.45) open loop, (2.41) closed loop: F (1 - M) / Phi, Phi = Phi_r or Phi_{r u2}
@@ -125,7 +125,7 @@ def _periodic_problem(exp, mn, md, structure, lags, L, F):
         # A[l, i] = f0[(lags[l] - delay - i) mod Np]: a Toeplitz matrix of one sequence e, built as a
         # strided view (lags are consecutive) and copied once
         n = structure.n_params
-        e = f0[(lags[0] - structure._fir_delay - (n - 1) + np.arange(lags.size + n - 1)) % Np]
+        e = f0[(lags[0] - structure.fir_delay - (n - 1) + np.arange(lags.size + n - 1)) % Np]
         A = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(e, n)[:, ::-1])
     else:
         P = structure.freqresp_times(w, onum, oden, name="1 - M")

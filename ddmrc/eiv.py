@@ -36,7 +36,7 @@ from .results import tuning_result
 from .solve import LinearProblem, solve_problem
 from .stability import check_delta_N, stability_constraint
 from .structures import Structure
-from .systems import _polyval_q, check_model, check_one_minus, one_minus, polymul
+from .systems import polyval_q, check_model, check_one_minus, one_minus, polymul
 
 __all__ = ["eiv", "eiv_problem"]
 
@@ -75,7 +75,7 @@ def _check_inputs(experiment, M, structure, method):
 def _line_filters(structure, mn, md, onum, oden, n):
     """``(1 - M) M`` and ``P = beta (1 - M)^2`` (integrators cancelled) at the ``n`` DFT lines ``2 pi k / n``."""
     w = 2 * np.pi * np.arange(n) / n
-    sM = _polyval_q(polymul(onum, mn), w) / _polyval_q(polymul(oden, md), w)
+    sM = polyval_q(polymul(onum, mn), w) / polyval_q(polymul(oden, md), w)
     P = structure.freqresp_times(w, polymul(onum, onum), polymul(oden, oden), name="(1 - M)^2")
     return sM, P
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .systems import (
-    _polyval_q,
-    _roots_q,
+    polyval_q,
+    roots_q,
     as_tf,
     closed_loop,
     freqresp,
@@ -178,8 +178,8 @@ def _sub(a, b):
     return remove_unit_roots(n, m), _times_unit(d, k - m)
 
 
-def _stable_den(d):
-    r = _roots_q(d)
+def stable_den(d):
+    r = roots_q(d)
     return bool(np.all(np.abs(r) < 1 - 1e-10)) if r.size else True
 
 
@@ -187,7 +187,7 @@ def _rat(sys, Ts=None, name="system"):
     return qcoeffs(as_tf(sys, Ts, name))
 
 
-def _delta_tf(Ms, G, K):
+def delta_tf(Ms, G, K):
     ms = _rat(Ms, name="Ms")
     one = one_minus(*ms)
     return _sub(ms, _mul(_rat(K, name="K"), one, _rat(G, name="G")))
@@ -209,7 +209,7 @@ def _factor_resp(rats, w):
         num, mn = _strip_unit(num)
         den, md = _strip_unit(den)
         e += mn - md
-        H *= _polyval_q(num, w) / _polyval_q(den, w)
+        H *= polyval_q(num, w) / polyval_q(den, w)
     if e:
         with np.errstate(divide="ignore", invalid="ignore"):
             H *= (1 - np.exp(-1j * w)) ** e
@@ -270,7 +270,7 @@ def criterion_J(G, M, K, F=None):
     err = _sub(m, _mul(k, one, g))
     f = (np.ones(1), np.ones(1)) if F is None else _rat(F, name="F")
     n, d = _mul(f, one, err)
-    if not _stable_den(d):
+    if not stable_den(d):
         return np.inf
 
     def fun(w):
@@ -309,8 +309,8 @@ def criterion_Jmr(G, M, K, F=None):
     f = (np.ones(1), np.ones(1)) if F is None else _rat(F, name="F")
 
     def fun(w):
-        L_num = _polyval_q(bg, w) * _polyval_q(bk, w)
-        T = L_num / (_polyval_q(ag, w) * _polyval_q(ak, w) + L_num)
+        L_num = polyval_q(bg, w) * polyval_q(bk, w)
+        T = L_num / (polyval_q(ag, w) * polyval_q(ak, w) + L_num)
         return _factor_resp([f], w)[0] * (_factor_resp([m], w)[0] - T)
     return _h2_fn(fun)
 
@@ -324,7 +324,7 @@ def _delta_stable(ms, k, one, g, tol=1e-7):
     stable for the closed loop of a stabilising controller).  Root finding on the product polynomial,
     whose roots cluster near 1 for slow loops around integrators or repeated controller poles, is avoided.
     """
-    if not _stable_den(ms[1]):
+    if not stable_den(ms[1]):
         return False
     onum, m1 = _strip_unit(one[0])
     kd, mk = _strip_unit(k[1])
@@ -333,7 +333,7 @@ def _delta_stable(ms, k, one, g, tol=1e-7):
         return False
     scale = np.abs(onum).sum()
     for d in (kd, gd):
-        r = _roots_q(d)
+        r = roots_q(d)
         for z in r[np.abs(r) >= 1 - 1e-10]:
             if abs(np.polyval(onum[::-1], 1 / z)) > tol * scale:     # 1 - Ms(q^-1 = 1/z), |1/z| <= 1
                 return False

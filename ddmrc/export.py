@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .exceptions import InputError, InputTypeError
-from .systems import _trim, as_tf, qcoeffs, remove_unit_roots, unit_root_multiplicity
+from .systems import trim_q, as_tf, qcoeffs, remove_unit_roots, unit_root_multiplicity
 
 __all__ = ["Coefficients", "coefficients", "difference_equation"]
 
@@ -161,14 +161,14 @@ def coefficients(controller):
         controller = controller.controller
     Ts = None
     if isinstance(controller, (tuple, list)) and len(controller) == 2:
-        num = _trim(np.atleast_1d(np.asarray(controller[0], dtype=float)))
-        den = _trim(np.atleast_1d(np.asarray(controller[1], dtype=float)))
+        num = trim_q(np.atleast_1d(np.asarray(controller[0], dtype=float)))
+        den = trim_q(np.atleast_1d(np.asarray(controller[1], dtype=float)))
         if num.ndim != 1 or den.ndim != 1 or not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
             raise InputError("`controller` given as (num, den) needs finite 1-D coefficient sequences in q^-1.")
         if den[0] == 0:
             raise InputError("the denominator's leading coefficient (the q^0 term) is zero: the controller "
                              "is not causal in q^-1 form.")
-        num, den = _trim(num / den[0]), den / den[0]
+        num, den = trim_q(num / den[0]), den / den[0]
     else:
         try:
             sys = as_tf(controller, name="controller")

@@ -83,12 +83,12 @@ from scipy.signal import lfilter
 from .data import Experiment
 from .exceptions import InputError, InputTypeError
 from .results import tuning_result
-from .solve import SolveOutcome, _blas_limits
+from .solve import SolveOutcome, blas_limits
 from .stability import stability_constraint
 from .structures import Structure
 from .systems import (
-    _polyval_q,
-    _roots_q,
+    polyval_q,
+    roots_q,
     as_tf,
     check_model,
     check_one_minus,
@@ -113,7 +113,7 @@ def _one_blas_thread(fn):
     """
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        with _blas_limits():
+        with blas_limits():
             return fn(*args, **kwargs)
     return wrapper
 
@@ -138,7 +138,7 @@ def _noise_orders(noise):
 
 
 def _max_root(p):
-    r = _roots_q(p)
+    r = roots_q(p)
     return float(np.max(np.abs(r))) if r.size else 0.0
 
 
@@ -152,7 +152,7 @@ def _reflect(p):
     Roots on the unit circle are pulled to radius 0.99.
     """
     p = np.asarray(p, dtype=float)
-    r = _roots_q(p)
+    r = roots_q(p)
     if not r.size or np.all(np.abs(r) < 1):
         return p / p[0]
     a = np.abs(r)
@@ -180,7 +180,7 @@ def _lf(b, a, x, cyclic=False):
         return lfilter(b, a, x, axis=-1)
     N = x.shape[-1]
     w = 2 * np.pi * np.arange(N // 2 + 1) / N
-    return np.fft.irfft(_polyval_q(b, w) / _polyval_q(a, w) * np.fft.rfft(x, axis=-1), N, axis=-1)
+    return np.fft.irfft(polyval_q(b, w) / polyval_q(a, w) * np.fft.rfft(x, axis=-1), N, axis=-1)
 
 
 def _hannan_rissanen(v, nc, nd, n_ar=None):
@@ -277,7 +277,7 @@ class _InversePart:
             return -np.array([lfilter(n, [1.0], z) for n in self.nums])
         N = z.size
         w = 2 * np.pi * np.arange(N // 2 + 1) / N
-        resp = np.array([_polyval_q(n, w) for n in self.nums])
+        resp = np.array([polyval_q(n, w) for n in self.nums])
         return -np.fft.irfft(resp * np.fft.rfft(z), N, axis=-1)
 
 
@@ -726,7 +726,7 @@ def _check_length(N, n, what):
 def _cyclic(num, den, x):
     N = x.size
     w = 2 * np.pi * np.arange(N) / N
-    return np.real(np.fft.ifft(_polyval_q(num, w) / _polyval_q(den, w) * np.fft.fft(x)))
+    return np.real(np.fft.ifft(polyval_q(num, w) / polyval_q(den, w) * np.fft.fft(x)))
 
 
 @dataclass
@@ -755,7 +755,7 @@ def _setup(experiment, M, structure, noise, cyclic, name):
     mn, md = check_model(M, experiment.Ts, "M")
     check_one_minus(mn, md, "M")
     onum, oden = one_minus(mn, md)
-    structure._reduce_filter(onum, "1 - M")            # raises if 1 - M lacks the zeros at 1 the integrators need
+    structure.reduce_filter(onum, "1 - M")            # raises if 1 - M lacks the zeros at 1 the integrators need
     cyc = experiment.periodic if cyclic is None else bool(cyclic)
     if cyc and not experiment.periodic:
         raise InputError("`cyclic=True` needs periodic data (declare `period` in the Experiment).")
@@ -974,7 +974,7 @@ def _mirror_numerator(rho, nums):
     projected on the structure's span.  Returns ``(rho, changed)``.
     """
     Nr = rho @ nums
-    r = _roots_q(Nr)
+    r = roots_q(Nr)
     if not r.size or np.all(np.abs(r) < 1):
         return rho, False
     out = np.abs(r) >= 1
@@ -993,7 +993,7 @@ def _inverse_part(sc, structure, x, yout, rho0, P=None):
     d = _common_delay(nums)
     nums = nums[:, d:]
     if P is None:
-        P = structure._full_den()
+        P = structure.full_den()
     if d and sc.cyclic:
         x = np.roll(x, -d)                               # K^{-1} = P q^d / N'(rho): advance the known input
     elif d:

@@ -51,7 +51,7 @@ from scipy.signal import lfilter
 from .exceptions import InputError, InputTypeError
 from .plants.linear import LinearPlant, LTIFilter
 from .structures import Structure
-from .systems import _polyval_q, _roots_q, as_tf, check_model, is_stabilizing, polyadd, polymul, qcoeffs, qtf
+from .systems import polyval_q, roots_q, as_tf, check_model, is_stabilizing, polyadd, polymul, qcoeffs, qtf
 
 __all__ = ["ift", "ift2", "hfs", "IFTResult", "IFTIteration", "HFSResult", "Rational", "RationalMap", "mask",
            "decreasing_mask", "gradient_estimate", "criterion", "response", "known_plant_optimum",
@@ -92,7 +92,7 @@ class _Param:
     def freqresp(self, rho, w):
         """``C(e^{jw}, rho)`` at ``w`` (rad/sample)."""
         b, a = self.coeffs(rho)
-        return _polyval_q(b, w) / _polyval_q(a, w)
+        return polyval_q(b, w) / polyval_q(a, w)
 
     def _check_rho(self, rho):
         rho = np.asarray(rho, dtype=float).ravel()
@@ -197,7 +197,7 @@ class Rational(_Param):
         if not isinstance(structure, Structure):
             raise InputTypeError(f"`structure` must be a ddmrc.structures.Structure, got {type(structure).__name__}.")
         nums = structure.nums
-        den = structure._full_den()
+        den = structure.full_den()
         idx = np.arange(structure.n_params) if indices is None else np.asarray(indices, dtype=int)
         if idx.size != structure.n_params:
             raise InputError(f"`indices` has {idx.size} entries; the structure has {structure.n_params} parameters.")
@@ -527,7 +527,7 @@ def _cross_deriv(Cr, Cy, rho, x):
 def _max_root(p):
     p = _trim_back(p)
     p = p[_lead_zeros(p):]
-    r = _roots_q(p) if p.size > 1 else np.zeros(0)
+    r = roots_q(p) if p.size > 1 else np.zeros(0)
     return float(np.max(np.abs(r))) if r.size else 0.0
 
 
@@ -549,7 +549,7 @@ def _admissible(C_inv, Cs, rho):
         _, a = C.coeffs(rho)
         if a[0] == 0:
             return "the controller denominator has a zero q^0 coefficient (not causal)"
-        r = _roots_q(_trim_back(a))
+        r = roots_q(_trim_back(a))
         if r.size and np.any((np.abs(r) > 1 + 1e-9) | ((np.abs(r) > 1 - 1e-9) & (np.abs(r - 1) > 1e-6))):
             return "the controller has poles outside the unit circle (B §2.2, condition C2)"
     return None
@@ -600,7 +600,7 @@ class _Runner:
             c = _trim_back(c)
             if c[0] == 0:
                 raise InputError("the loop is not well posed (1 + C_y G has a zero q^0 coefficient).")
-            r = _roots_q(c)
+            r = roots_q(c)
             if r.size and np.max(np.abs(r)) >= 1 - _MARGIN:
                 return None
             quiet = nominal or self.plant.noise_std == 0
@@ -1951,10 +1951,10 @@ def model_reference_optimum(G, M, structure, rho0, *, F=None, n=4096, max_nfev=2
     G = as_tf(G, name="G")
     bg, ag = qcoeffs(G)
     w = 2 * np.pi * (np.arange(n) + 0.5) / n            # off DC: a pole of C or G at 1 stays finite
-    Gw = _polyval_q(bg, w) / _polyval_q(ag, w)
+    Gw = polyval_q(bg, w) / polyval_q(ag, w)
     def resp(sys, name):
         b, a = qcoeffs(as_tf(sys, G.dt, name))
-        return _polyval_q(b, w) / _polyval_q(a, w)
+        return polyval_q(b, w) / polyval_q(a, w)
     Mw = resp(M, "M")
     Fw = np.ones(n) if F is None else resp(F, "F")
     sq = np.sqrt(1.0 / n)
@@ -1972,11 +1972,11 @@ def model_reference_optimum(G, M, structure, rho0, *, F=None, n=4096, max_nfev=2
     def jac(rho):
         b, a = C.coeffs(rho)
         _, S = parts(rho)
-        A = _polyval_q(a, w)
-        B = _polyval_q(b, w)
+        A = polyval_q(a, w)
+        B = polyval_q(b, w)
         dn, dd = C.dnum(rho), C.dden(rho)
-        dC = (np.array([_polyval_q(dn[j], w) for j in range(C.n_params)]) * A
-              - B * np.array([_polyval_q(dd[j], w) for j in range(C.n_params)])) / A ** 2
+        dC = (np.array([polyval_q(dn[j], w) for j in range(C.n_params)]) * A
+              - B * np.array([polyval_q(dd[j], w) for j in range(C.n_params)])) / A ** 2
         dT = -sq * Fw * Gw * S ** 2 * dC
         return np.hstack([dT.real, dT.imag]).T
 

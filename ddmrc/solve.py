@@ -229,7 +229,7 @@ def _nullspace_param(problem):
 BLAS_THREADS = 1
 
 
-def _blas_limits():
+def blas_limits():
     if BLAS_THREADS is None or _threadpool_limits is None:
         return nullcontext()
     return _threadpool_limits(limits=BLAS_THREADS, user_api="blas")
@@ -451,7 +451,7 @@ def solve_problem(problem, constraint=None, *, method="active-set", solver=None,
     Solves the convex problems (3.10) and (3.16) of T (unconstrained: (2.32)).  T states them as
     SOCPs; the active-set scheme (module docstring) is ours and returns the same global optimum.
     """
-    with _blas_limits():
+    with blas_limits():
         return _solve_problem(problem, constraint, method=method, solver=solver, tol=tol, max_iter=max_iter,
                               batch=batch, options=solver_options)
 

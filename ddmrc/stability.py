@@ -20,7 +20,7 @@ import numpy as np
 from .exceptions import InputError, InputTypeError
 from .signals import windowed_spectrum
 from .solve import StabilityConstraint
-from .systems import _polyval_q, check_model, check_one_minus, lsim, one_minus, unit_root_multiplicity
+from .systems import polyval_q, check_model, check_one_minus, lsim, one_minus, unit_root_multiplicity
 
 __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
            "solve_circulant_lmi", "lmi_memory_bytes", "default_lines", "check_delta_N"]
@@ -125,7 +125,7 @@ def _frequencies(frequencies):
     return w
 
 
-def _lines_from(frequencies, Np):
+def lines_from(frequencies, Np):
     w = _frequencies(frequencies)
     kf = w * Np / (2 * np.pi)
     k = np.rint(kf).astype(int)
@@ -190,7 +190,7 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
         if use_ms and _dc_fixed(structure, onum):
             k = k[k > 0]
     else:
-        k = _lines_from(frequencies, Np)
+        k = lines_from(frequencies, Np)
         if not use_ms and structure.n_int and np.any(k == 0):
             raise InputError("the DC line cannot be used in the closed-loop constraint (3.19) with an integral "
                              "controller structure (K(rho) is infinite at DC); leave w = 0 out of `frequencies`.")
@@ -200,7 +200,7 @@ def periodic_constraint(experiment, structure, *, delta_N=None, Ms=None, frequen
     w = 2 * np.pi * k / Np
     ratio = Y[k] / X[k]
     if use_ms:
-        c = _polyval_q(msn, w) / _polyval_q(msd, w)
+        c = polyval_q(msn, w) / polyval_q(msd, w)
         D = structure.freqresp_times(w, onum, oden, name="1 - Ms") * ratio
         desc = "(3.16) with eps_s = Ms u - K(rho)(1 - Ms) y"
     else:
@@ -388,7 +388,7 @@ def circulant_lmi(experiment, structure, *, Ms):
     w = 2 * np.pi * np.arange(Np) / Np
     msn, msd = check_model(Ms, exp.Ts, "Ms")
     onum, oden = one_minus(msn, msd)
-    E0 = _polyval_q(msn, w) / _polyval_q(msd, w) * R
+    E0 = polyval_q(msn, w) / polyval_q(msd, w) * R
     Ec = structure.freqresp_times(w, onum, oden, name="1 - Ms") * Y
     cR = np.conj(R)
     r_rr = np.real(np.fft.ifft(cR * R)) / Np

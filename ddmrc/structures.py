@@ -26,7 +26,7 @@ import numpy as np
 from numpy.polynomial import polynomial as _P
 
 from .exceptions import InputError, InputTypeError
-from .systems import _polyval_q, _trim, as_tf, polymul, qcoeffs, qtf, remove_unit_roots, unit_root_multiplicity
+from .systems import polyval_q, trim_q, as_tf, polymul, qcoeffs, qtf, remove_unit_roots, unit_root_multiplicity
 
 __all__ = ["Structure", "fir", "laguerre", "integral", "fixed", "pid", "from_basis"]
 
@@ -91,7 +91,7 @@ class Structure:
             raise InputError("`nums` must be a 2-D array with one numerator per parameter.")
         if not np.all(np.isfinite(nums)):
             raise InputError("`nums` contains NaN or inf.")
-        den = _trim(np.asarray(den, dtype=float))
+        den = trim_q(np.asarray(den, dtype=float))
         if den[0] == 0:
             raise InputError("`den` must have a nonzero leading coefficient.")
         # a Laguerre basis has its poles at the (checked) pole: np.roots of (1 - a q^-1)^n scatters them far
@@ -126,10 +126,22 @@ class Structure:
         """True for a plain FIR basis ``q^-(delay+i)``, which ddmrc exploits through its Toeplitz structure."""
         return self._fir_delay is not None
 
+    @property
+    def fir_delay(self):
+        """The delay ``d`` of a plain FIR basis ``q^-(d+i)`` (None for any other structure)."""
+        return self._fir_delay
+
     def __repr__(self):
         return f"<Structure {self.name}: {self.n_params} parameters, {self.n_int} integrator(s)>"
 
-    def _full_den(self):
+    def full_den(self):
+        """The common denominator of the basis with the integrators.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``den * (1 - q^-1)^n_int``, q^-1 coefficients.
+        """
         d = self.den
         for _ in range(self.n_int):
             d = np.convolve(d, [1.0, -1.0])
@@ -156,7 +168,7 @@ class Structure:
             If ``rho`` has the wrong length or contains NaN or inf.
         """
         rho = _check_rho(rho, self.n_params)
-        return qtf(rho @ self.nums, self._full_den(), self.Ts if Ts is None else Ts)
+        return qtf(rho @ self.nums, self.full_den(), self.Ts if Ts is None else Ts)
 
     def realization(self, rho, Ts=None):
         """The controller ``K(rho)`` as a discrete :class:`control.StateSpace`.
@@ -228,7 +240,7 @@ class Structure:
         control.TransferFunction
             ``beta_i(q^-1)`` of T (2.8).
         """
-        return qtf(self.nums[i], self._full_den(), self.Ts if Ts is None else Ts)
+        return qtf(self.nums[i], self.full_den(), self.Ts if Ts is None else Ts)
 
     def freqresp(self, w):
         """Basis responses ``beta_i(e^{jw})``.
@@ -253,7 +265,7 @@ class Structure:
         if self._laguerre is not None:
             return self._laguerre_resp(w)
         with np.errstate(divide="ignore", invalid="ignore"):
-            d = _polyval_q(self._full_den(), w)
+            d = polyval_q(self.full_den(), w)
             out = self._num_resp(w)
             out /= d                                # in place: the array can be n_params x n_freq large
             return out
@@ -310,8 +322,28 @@ class Structure:
             out = out * z1 + c[:, None]
         return out
 
-    def _reduce_filter(self, fnum, name):
-        fnum = _trim(np.asarray(fnum, dtype=float))
+    def reduce_filter(self, fnum, name):
+        """Divide the q^-1 polynomial ``fnum`` (the numerator of a filter such as ``1 - M``) by the structure's
+        integrators ``(1 - q^-1)^n_int``, so that ``K(rho) * fnum`` can be filtered stably (T §2.4.1).
+
+        Parameters
+        ----------
+        fnum : array_like
+            q^-1 coefficients of the filter's numerator.
+        name : str
+            The filter's name in the error message.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``fnum / (1 - q^-1)^n_int``, trimmed.
+
+        Raises
+        ------
+        InputError
+            When ``fnum`` has fewer zeros at 1 than the structure has integrators.
+        """
+        fnum = trim_q(np.asarray(fnum, dtype=float))
         if self.n_int:
             m = unit_root_multiplicity(fnum)
             if m < self.n_int:
@@ -352,13 +384,13 @@ class Structure:
         The zeros of ``1 - M`` at 1 that T §3.2 requires make it a stable filter.
         """
         w = np.atleast_1d(np.asarray(w, dtype=float))
-        fred = self._reduce_filter(fnum, name)
+        fred = self.reduce_filter(fnum, name)
         self._check_unit_poles(w, f"beta(e^{{jw}}) ({name})")
         if self._laguerre is not None:
             out = self._laguerre_resp(w)
-            out *= _polyval_q(fred, w) / _polyval_q(fden, w)
+            out *= polyval_q(fred, w) / polyval_q(fden, w)
             return out
-        scal = _polyval_q(fred, w) / (_polyval_q(fden, w) * _polyval_q(self.den, w))
+        scal = polyval_q(fred, w) / (polyval_q(fden, w) * polyval_q(self.den, w))
         out = self._num_resp(w)
         out *= scal
         return out
@@ -397,9 +429,9 @@ class Structure:
         """
         from scipy.signal import lfilter
         if fnum is None:
-            fred, den = np.ones(1), self._full_den()
+            fred, den = np.ones(1), self.full_den()
         else:
-            fred, den = self._reduce_filter(fnum, name), self.den
+            fred, den = self.reduce_filter(fnum, name), self.den
         z = lfilter(fred, np.asarray(fden, dtype=float), np.asarray(x, dtype=float))
         n = self.n_params
         if self.is_fir:
@@ -619,8 +651,8 @@ def fixed(num_fixed, den_fixed, order, Ts=1.0):
     """
     if int(order) != order or order < 0:
         raise InputError(f"`order` must be a non-negative integer, got {order!r}.")
-    nf = _trim(np.asarray(num_fixed, dtype=float))
-    df = _trim(np.asarray(den_fixed, dtype=float))
+    nf = trim_q(np.asarray(num_fixed, dtype=float))
+    df = trim_q(np.asarray(den_fixed, dtype=float))
     m = unit_root_multiplicity(df)
     dred = remove_unit_roots(df, m)
     n = int(order) + 1
@@ -686,7 +718,7 @@ def _divides(p, q, tol=1e-9):
     quo, rem = _P.polydiv(np.asarray(q, dtype=float), np.asarray(p, dtype=float))
     if rem.size and np.abs(rem).max() > tol * max(1.0, np.abs(q).max()):
         return None
-    return _trim(quo)
+    return trim_q(quo)
 
 
 def _lcm(a, b):

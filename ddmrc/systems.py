@@ -159,10 +159,10 @@ def qcoeffs(sys):
                          "and cannot be written in powers of q^-1; add delays or poles.")
     b = np.concatenate([np.zeros(na - nb), bz]) / az[0]
     a = az / az[0]
-    return _trim(b), _trim(a)
+    return trim_q(b), trim_q(a)
 
 
-def _trim(p):
+def trim_q(p):
     p = np.asarray(p, dtype=float)
     nz = np.flatnonzero(p)
     return p[: nz[-1] + 1].copy() if nz.size else np.zeros(1)
@@ -309,7 +309,7 @@ def polyadd(p, q):
     return np.pad(p, (0, n - p.size)) + np.pad(q, (0, n - q.size))
 
 
-def _polyval_q(p, w):
+def polyval_q(p, w):
     """Evaluate the q^-1 polynomial ``p`` at ``q^-1 = e^{-jw}``."""
     z1 = np.exp(-1j * np.asarray(w, dtype=float))
     return np.polyval(np.asarray(p)[::-1], z1)
@@ -336,7 +336,7 @@ def unit_root_multiplicity(p, tol=1e-9):
     have ``n_z >= n_i`` zeros at 1 for ``Delta(rho)`` (Theorem 3.1) to be stable; the stability
     modules compare the two counts.
     """
-    p = _trim(p)
+    p = trim_q(p)
     m = 0
     scale = max(np.abs(p).max(), 1.0)
     while p.size > 1 and abs(p.sum()) <= tol * scale * p.size:
@@ -373,7 +373,7 @@ def remove_unit_roots(p, m):
     on for ``Delta(rho)`` to be stable when ``K(rho)`` has an integrator (see
     :func:`unit_root_multiplicity`).
     """
-    p = _trim(p)
+    p = trim_q(p)
     for _ in range(m):
         p, _ = _deflate(p)
     return p
@@ -403,7 +403,7 @@ def freqresp(sys, w):
         b, a = sys
     else:
         b, a = qcoeffs(sys)
-    return _polyval_q(b, w) / _polyval_q(a, w)
+    return polyval_q(b, w) / polyval_q(a, w)
 
 
 def is_proper(sys):
@@ -453,9 +453,9 @@ def is_strictly_proper(sys):
     return b[0] == 0
 
 
-def _roots_q(p):
+def roots_q(p):
     """Roots in z of the q^-1 polynomial p (z^n p(z^-1) has the coefficients of p, descending)."""
-    p = _trim(p)
+    p = trim_q(p)
     return np.roots(p) if p.size > 1 else np.zeros(0)
 
 
@@ -480,7 +480,7 @@ def is_stable(sys, margin=0.0):
     Theorem 3.1) are checked with it.
     """
     _, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
-    r = _roots_q(a)
+    r = roots_q(a)
     return bool(np.all(np.abs(r) < 1.0 - margin)) if r.size else True
 
 
@@ -526,7 +526,7 @@ def is_stabilizing(G, K):
     The loop of T Fig. 2.2 (``u = K (r - y)``).  This is the model-based truth against which the
     data-driven guarantee of Theorem 3.1 and the test of chapter 4 are judged.
     """
-    r = _roots_q(characteristic_polynomial(G, K))
+    r = roots_q(characteristic_polynomial(G, K))
     return bool(np.all(np.abs(r) < 1.0)) if r.size else True
 
 
@@ -614,9 +614,9 @@ def lsim_periodic(sys, u_period):
     Np = u.size
     U = np.fft.fft(u)
     w = 2 * np.pi * np.arange(Np) / Np
-    A = _polyval_q(a, w)
-    B = _polyval_q(b, w)
-    r = _roots_q(a)
+    A = polyval_q(a, w)
+    B = polyval_q(b, w)
+    r = roots_q(a)
     if r.size and np.any(np.abs(r) > 1 + 1e-9):
         raise InputError("the system is unstable: a periodic steady state does not exist.")
     scale = np.abs(U).max() if np.any(U) else 1.0
@@ -707,7 +707,7 @@ def h2norm2(num, den, n=1 << 16):
     (error of order ``|pole|^n``).
     """
     w = 2 * np.pi * np.arange(n) / n
-    h = _polyval_q(num, w) / _polyval_q(den, w)
+    h = polyval_q(num, w) / polyval_q(den, w)
     return float(np.mean(np.abs(h) ** 2))
 
 
@@ -738,11 +738,11 @@ def hinfnorm(sys, n=1 << 14):
 
     b, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
     w = np.linspace(0, np.pi, n)
-    mag = np.abs(_polyval_q(b, w) / _polyval_q(a, w))
+    mag = np.abs(polyval_q(b, w) / polyval_q(a, w))
     i = int(np.argmax(mag))
     lo, hi = w[max(i - 1, 0)], w[min(i + 1, n - 1)]
     if hi > lo:
-        res = minimize_scalar(lambda x: -abs(_polyval_q(b, x) / _polyval_q(a, x)), bounds=(lo, hi),
+        res = minimize_scalar(lambda x: -abs(polyval_q(b, x) / polyval_q(a, x)), bounds=(lo, hi),
                               method="bounded", options={"xatol": 1e-12})
         if -res.fun > mag[i]:
             return float(-res.fun), float(res.x)
@@ -782,7 +782,7 @@ def check_model(M, Ts, name="M"):
                          "poles as zeros.")
     b, a = qcoeffs(M)
     if not is_stable((b, a)):
-        raise InputError(f"`{name}` is not stable (poles {np.round(_roots_q(a), 4).tolist()}): a reference model "
+        raise InputError(f"`{name}` is not stable (poles {np.round(roots_q(a), 4).tolist()}): a reference model "
                          "must be stable; move its poles inside the unit circle.")
     dt = M.dt
     if Ts is not None and dt is not True and abs(float(dt) - float(Ts)) > 1e-9 * float(Ts):
@@ -841,7 +841,7 @@ def one_minus(num, den):
     ``1 - M`` is the ideal sensitivity (2.4); it filters ``y`` in every error signal of T, e.g.
     (2.10), (3.6).
     """
-    return _trim(polyadd(den, -np.asarray(num, dtype=float))), np.asarray(den, dtype=float)
+    return trim_q(polyadd(den, -np.asarray(num, dtype=float))), np.asarray(den, dtype=float)
 
 
 def check_noise_model(H, Ts=None, name="H"):
@@ -895,9 +895,9 @@ def check_noise_model(H, Ts=None, name="H"):
         raise InputError(f"`{name}` is not monic: h(0) = b0/a0 = {h0:.6g}, where a noise model H_v = 1 + h_1 q^-1 + "
                          f"... has h(0) = 1 (T assumption A2; the white noise e carries the level). To fix it, {fix}.")
     if not is_stable((b, a)):
-        raise InputError(f"`{name}` is not stable (poles {np.round(_roots_q(a), 4).tolist()}): T assumption A2 needs "
+        raise InputError(f"`{name}` is not stable (poles {np.round(roots_q(a), 4).tolist()}): T assumption A2 needs "
                          "a stable noise model; move its poles inside the unit circle.")
-    z = _roots_q(b)
+    z = roots_q(b)
     if z.size and np.any(np.abs(z) >= 1.0):
         raise InputError(f"`{name}` has zeros on or outside the unit circle ({np.round(z, 4).tolist()}): T assumption "
                          "A2 needs a stable inverse H_v^-1. Replace each zero z outside by 1/conj(z) (the same "

@@ -70,9 +70,9 @@ from .data import Experiment
 from .exceptions import InputError, InputTypeError, SolverError
 from .signals import windowed_spectrum, xcorr
 from .solve import minmax_bound
-from .stability import _lines_from, check_delta_N, default_lines
+from .stability import lines_from, check_delta_N, default_lines
 from .structures import Structure, fir
-from .systems import _polyval_q, _trim, as_tf, is_stable, polymul, qcoeffs, remove_unit_roots, unit_root_multiplicity
+from .systems import polyval_q, trim_q, as_tf, is_stable, polymul, qcoeffs, remove_unit_roots, unit_root_multiplicity
 
 __all__ = ["validate", "ValidationResult", "GridWarning", "dc_rows"]
 
@@ -260,7 +260,7 @@ def _dc_conditions(case, m, X, K0_integrators, unit_gain, n_exp):
 
 def _filter(num, den, x):
     from scipy.signal import lfilter
-    return lfilter(_trim(num), _trim(den), x)
+    return lfilter(trim_q(num), trim_q(den), x)
 
 
 def _cancel(num, den, n):
@@ -587,15 +587,15 @@ def _periodic_model(case, exps, experiment2, kn, kd, X, need):
     def affine(w):
         w = np.atleast_1d(np.asarray(w, dtype=float))
         with np.errstate(divide="ignore", invalid="ignore"):
-            Kw = _polyval_q(kn, w) / _polyval_q(kd, w)
+            Kw = polyval_q(kn, w) / polyval_q(kd, w)
         B = X.freqresp(w).T
         if case == "a":
-            Gw = _polyval_q(gG, w)
+            Gw = polyval_q(gG, w)
             return -Kw * Gw, -B * (1 + Kw * Gw)[:, None]
         if case == "b":
-            s = np.mean([1 + _polyval_q(gu, w) + Kw * _polyval_q(gy, w) for gu, gy in pairs], axis=0)
+            s = np.mean([1 + polyval_q(gu, w) + Kw * polyval_q(gy, w) for gu, gy in pairs], axis=0)
             return np.ones(w.size, dtype=complex), B * s[:, None]
-        G1, G2 = _polyval_q(g1, w), _polyval_q(g2, w)
+        G1, G2 = polyval_q(g1, w), polyval_q(g2, w)
         return -Kw * G1, -B * (G1 * (1 + Kw * G2))[:, None]
 
     return {"affine": affine, "tails": [t for t in tails if t]}
@@ -711,7 +711,7 @@ def _periodic(case, exps, experiment2, K, kn, kd, m, X, A_dc, b_dc, frequencies)
         for F in Fs[1:]:
             k = np.intersect1d(k, default_lines(F["R"], n_int_excluded=m > 0))
     else:
-        k = _lines_from(frequencies, Np)
+        k = lines_from(frequencies, Np)
         if m and np.any(k == 0):
             raise InputError("the controller has an integrator: its response is infinite at DC; leave w = 0 out "
                              "of `frequencies`.")
@@ -722,7 +722,7 @@ def _periodic(case, exps, experiment2, K, kn, kd, m, X, A_dc, b_dc, frequencies)
     if k.size == 0:
         raise InputError("no constraint frequency left: the data excite no usable DFT line.")
     w = 2 * np.pi * k / Np
-    Kk = _polyval_q(kn, w) / _polyval_q(kd, w)
+    Kk = polyval_q(kn, w) / polyval_q(kd, w)
     B = X.freqresp(w).T                                    # n_freq x n_params
     A_eq, b_eq = A_dc, b_dc
     if case == "a":
@@ -772,7 +772,7 @@ def _nonperiodic(case, exp, experiment2, kn, kd, m, p, X, A_dc, b_dc, frequencie
     den = X.den
 
     def xnum(v):
-        return _trim(np.asarray(v, float) @ X.nums)
+        return trim_q(np.asarray(v, float) @ X.nums)
 
     def kx(v, y, n_cancel):                                # K X(v) y with n_cancel integrators cancelled
         num, dd = _cancel(xnum(v), kd, n_cancel)
@@ -780,7 +780,7 @@ def _nonperiodic(case, exp, experiment2, kn, kd, m, p, X, A_dc, b_dc, frequencie
 
     r, y = exp.r, exp.y
     if case == "a":
-        one_minus = _trim(np.concatenate([den, np.zeros(max(0, X.nums.shape[1] - den.size))])
+        one_minus = trim_q(np.concatenate([den, np.zeros(max(0, X.nums.shape[1] - den.size))])
                           - np.concatenate([xnum(rho_p), np.zeros(max(0, den.size - xnum(rho_p).size))]))
         num, dd = _cancel(one_minus, kd, m)
         s0 = _filter(xnum(rho_p), den, r) - _filter(polymul(kn, num), polymul(dd, den), y)

@@ -64,9 +64,9 @@ from .solve import LinearProblem, solve_problem
 from .stability import check_delta_N, stability_constraint
 from .structures import Structure
 from .systems import (
-    _polyval_q,
-    _roots_q,
-    _trim,
+    polyval_q,
+    roots_q,
+    trim_q,
     as_tf,
     check_model,
     check_one_minus,
@@ -87,7 +87,7 @@ def _divides(p, q, tol=1e-9):
     quo, rem = _P.polydiv(np.asarray(q, dtype=float), np.asarray(p, dtype=float))
     if rem.size and np.abs(rem).max() > tol * max(1.0, np.abs(q).max()):
         return None
-    return _trim(quo)
+    return trim_q(quo)
 
 
 class _Filters:
@@ -99,15 +99,15 @@ class _Filters:
         self.lnum, self.lden = lnum, lden
         nz = np.flatnonzero(mn)
         self.d = int(nz[0]) if nz.size else 0
-        self.m0 = _trim(mn[self.d:])
+        self.m0 = trim_q(mn[self.d:])
         self.convention = convention
 
 
 def _proportional(a, b):
     """True if the frequency responses ``a = (num, den)`` and ``b`` are proportional (off DC and Nyquist)."""
     w = np.linspace(0.05, np.pi - 0.05, 61)
-    fa = _polyval_q(a[0], w) / _polyval_q(a[1], w)
-    fb = _polyval_q(b[0], w) / _polyval_q(b[1], w)
+    fa = polyval_q(a[0], w) / polyval_q(a[1], w)
+    fb = polyval_q(b[0], w) / polyval_q(b[1], w)
     ok = np.abs(fb) > 1e-8 * np.abs(fb).max()
     if ok.sum() < 10 or not np.any(fa[ok]):
         return False
@@ -134,7 +134,7 @@ def _filters(M, L, L_convention, Ts):
         if not np.any(ln):
             raise InputError("`L` is zero: the criterion would vanish for every rho; give a nonzero filter.")
         if not is_stable((ln, ld)):
-            raise InputError(f"`L` is not stable (poles {np.round(_roots_q(ld), 4).tolist()}): the filtered error "
+            raise InputError(f"`L` is not stable (poles {np.round(roots_q(ld), 4).tolist()}): the filtered error "
                              "L[M u - K(rho)(1 - M) y] grows without bound, so the end of the record dominates the "
                              "criterion and filtering it cyclically is undefined. Give a stable L (all poles inside "
                              "the unit circle); the default L = 1 - M is.")
@@ -165,15 +165,15 @@ def _over_M0(ln, ld, F):
         q2 = _divides(F.md, den)
         if q2 is not None:
             num, den = q, q2
-        return _trim(num), _trim(den)
-    zeros = _roots_q(F.m0)
+        return trim_q(num), trim_q(den)
+    zeros = roots_q(F.m0)
     if np.any(np.abs(zeros) >= 1):
         bad = np.round(zeros[np.abs(zeros) >= 1], 4).tolist()
         raise InputError(f"L_convention='campi' divides `L` by M (the peers' virtual reference r = M^-1 y), but M "
                          f"has zeros on or outside the unit circle ({bad}), so L/M is unstable (pyvrft refuses such "
                          "an M too). Use L_convention='ddmrc', whose error M u - K(rho)(1 - M) y needs no inverse of "
                          "M, with a filter of your choice.")
-    return _trim(polymul(ln, F.md)), _trim(polymul(ld, F.m0))
+    return trim_q(polymul(ln, F.md)), trim_q(polymul(ld, F.m0))
 
 
 def _check_choice(value, allowed, name):
@@ -204,8 +204,8 @@ def _regressors(x, y, structure, F, cyclic, edges, k):
     if cyclic:
         N = x.size
         w = 2 * np.pi * np.arange(N) / N
-        Lw = _polyval_q(lnum, w) / _polyval_q(lden, w)
-        Mw = _polyval_q(mn, w) / _polyval_q(md, w)
+        Lw = polyval_q(lnum, w) / polyval_q(lden, w)
+        Mw = polyval_q(mn, w) / polyval_q(md, w)
         s = np.real(np.fft.ifft(Lw * Mw * np.fft.fft(x)))
         P = structure.freqresp_times(w, F.onum, F.oden, name="1 - M")
         phi = np.real(np.fft.ifft(P * (Lw * np.fft.fft(y)), axis=1))
@@ -291,7 +291,7 @@ def _parts(experiment, M, structure, *, L, L_convention, instrument_experiment, 
     if cyc and not exp.periodic:
         raise InputError("`cyclic=True` needs periodic data (declare `period` in the Experiment).")
     if edges != "rest":
-        zeros = _roots_q(F.m0)
+        zeros = roots_q(F.m0)
         if np.any(np.abs(zeros) >= 1):
             raise InputError(f"edges={edges!r} builds the peers' virtual reference r = M^-1 y, but M has "
                              f"zeros on or outside the unit circle ({np.round(zeros[np.abs(zeros) >= 1], 4).tolist()}),"

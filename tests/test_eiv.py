@@ -25,7 +25,7 @@ from ddmrc import accuracy as acc
 from ddmrc.correlation import correlation_problem
 from ddmrc.eiv import eiv, eiv_problem
 from ddmrc.plants import benchmarks
-from ddmrc.systems import _polyval_q, one_minus, polymul, qcoeffs
+from ddmrc.systems import polyval_q, one_minus, polymul, qcoeffs
 
 G_FT = benchmarks.flexible_transmission_nmp()
 K_FT = structures.integral(5)
@@ -70,7 +70,7 @@ def _cyclic(x, num, den, structure=None):
     n = x.size
     w = 2 * np.pi * np.arange(n) / n
     if structure is None:
-        return np.real(np.fft.ifft(_polyval_q(num, w) / _polyval_q(den, w) * np.fft.fft(x)))
+        return np.real(np.fft.ifft(polyval_q(num, w) / polyval_q(den, w) * np.fft.fft(x)))
     return np.real(np.fft.ifft(structure.freqresp_times(w, num, den) * np.fft.fft(x), axis=1))
 
 

@@ -88,7 +88,7 @@ def test_filter_and_freqresp_times_cancel_integrator_against_one_minus_M(name, r
     # at DC: the limit, from the polynomials with (1 - q^-1) divided out by numpy
     q, rem = P.polydiv(onum, [1.0, -1.0])
     assert np.allclose(rem, 0, atol=1e-12)
-    full_den = s._full_den()
+    full_den = s.full_den()
     dq, drem = P.polydiv(full_den, [1.0, -1.0])
     assert np.allclose(drem, 0, atol=1e-12)
     lim = s.nums.sum(axis=1) * q.sum() / (dq.sum() * np.sum(md))

@@ -270,7 +270,7 @@ def test_pyvrft_cross_check(ft_rest, case, filt):
         Lp, Ld = ([1.0], [1.0]), ddmrc.qtf(md / m0[0], [1.0], 1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")                  # scipy's BadCoefficients for leading zeros
-        basis = [[_dlti(K.nums[i], K._full_den())] for i in range(K.n_params)]   # one output per parameter
+        basis = [[_dlti(K.nums[i], K.full_den())] for i in range(K.n_params)]   # one output per parameter
         p = vrft.design(r.reshape(-1, 1), y.reshape(-1, 1), yiv.reshape(-1, 1), _dlti(mn, md), [[basis]],
                         _dlti(*Lp))
     p = np.asarray(p, dtype=float).ravel()

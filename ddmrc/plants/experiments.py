@@ -15,7 +15,7 @@ import numpy as np
 from ..data import Experiment
 from ..exceptions import InputError
 from ..signals import snr_noise_std
-from ..systems import _roots_q, as_tf, lsim, lsim_periodic, polyadd, polymul, qcoeffs, qtf
+from ..systems import roots_q, as_tf, lsim, lsim_periodic, polyadd, polymul, qcoeffs, qtf
 from .linear import LinearPlant, LTIFilter, _rng
 
 __all__ = ["open_loop_experiment", "closed_loop_experiment"]
@@ -54,7 +54,7 @@ def _noise_std(plant, y0, noise_std, snr):
 
 
 def _warmup(den, tol=1e-13, cap=200_000):
-    r = _roots_q(den)
+    r = roots_q(den)
     rmax = float(np.max(np.abs(r))) if r.size else 0.0
     if rmax >= 1:
         return cap
@@ -101,7 +101,7 @@ def open_loop_experiment(plant, r, *, period=None, noise_std=None, snr=None, see
     r = _check_periodic(r, period)
     rng = _rng(seed)
     if isinstance(plant, LinearPlant):
-        poles = _roots_q(qcoeffs(plant.G)[1])
+        poles = roots_q(qcoeffs(plant.G)[1])
         if poles.size and np.any(np.abs(poles) > 1 + 1e-9):
             bad = np.round(poles[np.abs(poles) > 1], 4).tolist()
             raise InputError(f"`plant` is unstable (poles {bad}): its "
@@ -187,7 +187,7 @@ def closed_loop_experiment(plant, controller, r, reference=None, *, period=None,
             raise InputError("the loop has an algebraic loop: plant and controller both have a direct feedthrough; "
                              "one of them must be strictly proper.")
         c = polyadd(polymul(ag, ak), polymul(bg, bk))
-        rr = _roots_q(c)
+        rr = roots_q(c)
         if rr.size and np.any(np.abs(rr) >= 1):
             raise InputError("`controller` does not stabilise the plant (closed-loop poles on or outside the unit "
                              "circle): a closed-loop experiment needs a stabilising controller.")
