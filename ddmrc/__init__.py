@@ -5,49 +5,58 @@ that the closed loop resembles a reference model ``M`` (K. van Heusden, *Non-Ite
 Model Reference Control*, EPFL 2010): the correlation approach against noise (:func:`cbt`) and a
 convex H-infinity constraint that guarantees closed-loop stability (``delta_N``).
 
-The public names are re-exported here; each is documented in its module.
+The public names are re-exported here; each is documented in its module. They are loaded on first
+use (PEP 562), so ``import ddmrc`` is fast and loads neither the solvers nor the robot simulators until
+a function that needs them is called.
 """
 
-from . import (
-               accuracy,
-               bounds,
-               correlation,
-               data,
-               evaluation,
-               exceptions,
-               export,
-               identification,
-               modelbased,
-               montecarlo,
-               plants,
-               plotting,
-               precision,
-               report,
-               results,
-               signals,
-               solve,
-               stability,
-               structures,
-               systems,
-               validation,
-)
-from .correlation import cbt
-from .data import Experiment
-from .eiv import eiv
-from .exceptions import DDMRCError, InfeasibleError, InputError, InputTypeError, SolverError
-from .identification import box_jenkins, inverse_controller, oe, pem
-from .ift import IFTResult, ift
-from .modelbased import fir_model, model_based
-from .results import TuningResult
-from .systems import qtf
-from .validation import validate
-from .vrft import vrft
+import importlib
 
-__all__ = ["qtf", "Experiment", "cbt", "vrft", "TuningResult", "DDMRCError", "InfeasibleError", "InputError",
-           "InputTypeError", "SolverError", "signals", "systems", "structures", "stability", "solve", "results",
-           "evaluation", "montecarlo", "plotting", "exceptions", "plants", "correlation", "data", "bounds",
-           "validate", "validation", "eiv", "pem", "inverse_controller", "box_jenkins", "oe", "model_based",
-           "fir_model",
-           "identification", "modelbased", "accuracy", "ift", "IFTResult", "report", "precision", "export"]
+# Public function or class -> the module that defines it.
+_NAMES = {
+    "cbt": "correlation",
+    "Experiment": "data",
+    "eiv": "errors_in_variables",
+    "DDMRCError": "exceptions",
+    "InfeasibleError": "exceptions",
+    "InputError": "exceptions",
+    "InputTypeError": "exceptions",
+    "SolverError": "exceptions",
+    "box_jenkins": "identification",
+    "inverse_controller": "identification",
+    "oe": "identification",
+    "pem": "identification",
+    "IFTResult": "iterative",
+    "ift": "iterative",
+    "fir_model": "modelbased",
+    "model_based": "modelbased",
+    "TuningResult": "results",
+    "qtf": "systems",
+    "validate": "validation",
+    "vrft": "virtual_reference",
+}
+
+# Submodules reachable as attributes (``ddmrc.signals``, ...).
+_MODULES = ("accuracy", "bounds", "correlation", "data", "errors_in_variables", "evaluation", "exceptions",
+            "export", "identification", "iterative", "modelbased", "montecarlo", "plants", "plotting", "precision",
+            "report", "results", "signals", "solve", "stability", "structures", "systems", "validation",
+            "virtual_reference")
+
+__all__ = sorted(set(_NAMES) | set(_MODULES))
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name):
+    if name in _NAMES:
+        value = getattr(importlib.import_module(f".{_NAMES[name]}", __name__), name)
+    elif name in _MODULES:
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module 'ddmrc' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

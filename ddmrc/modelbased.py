@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .data import Experiment
-from .eiv import _check_inputs, _design, _line_filters
+from .errors_in_variables import _check_inputs, _design, _line_filters
 from .exceptions import InputError, InputTypeError
 from .solve import LinearProblem
 from .stability import check_delta_N

@@ -26,11 +26,11 @@ import ddmrc
 from ddmrc import Experiment, InputError, InputTypeError, plants, signals, structures, systems
 from ddmrc import accuracy as acc
 from ddmrc.correlation import correlation_problem
-from ddmrc.eiv import eiv_problem
+from ddmrc.errors_in_variables import eiv_problem
 from ddmrc.modelbased import model_based_problem
 from ddmrc.plants import benchmarks
 from ddmrc.systems import one_minus, polymul, qcoeffs
-from ddmrc.vrft import vrft_problem
+from ddmrc.virtual_reference import vrft_problem
 
 G_S = ddmrc.qtf([0, 0.3], [1, -0.7], 1)
 K_S = structures.integral(1)

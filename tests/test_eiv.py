@@ -1,4 +1,4 @@
-"""Tests of ddmrc.eiv: the periodic errors-in-variables estimate of T §5.1.5, (5.18)-(5.23).
+"""Tests of ddmrc.errors_in_variables (ddmrc.eiv): the periodic errors-in-variables estimate of T §5.1.5, (5.18)-(5.23).
 
 What EIV must do, checked here:
 
@@ -23,7 +23,7 @@ import ddmrc
 from ddmrc import Experiment, InputError, InputTypeError, plants, signals, structures, systems
 from ddmrc import accuracy as acc
 from ddmrc.correlation import correlation_problem
-from ddmrc.eiv import eiv, eiv_problem
+from ddmrc.errors_in_variables import eiv, eiv_problem
 from ddmrc.plants import benchmarks
 from ddmrc.systems import polyval_q, one_minus, polymul, qcoeffs
 

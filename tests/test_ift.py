@@ -1,4 +1,4 @@
-"""Tests of ddmrc.ift: Iterative Feedback Tuning (B = Bindi 2003), the iterative peer of T's one-shot methods."""
+"""Tests of ddmrc.iterative (ddmrc.ift): Iterative Feedback Tuning (B = Bindi 2003), the iterative peer of T's one-shot methods."""
 
 import control
 import numpy as np
@@ -7,7 +7,7 @@ from scipy.signal import lfilter
 
 import ddmrc
 from ddmrc import evaluation, plants, signals, structures, systems
-from ddmrc import ift as I
+from ddmrc import iterative as I
 from ddmrc.plants import benchmarks as bm
 from ddmrc.systems import qcoeffs, qtf
 

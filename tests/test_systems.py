@@ -118,7 +118,7 @@ def test_polymul_polyadd():
 def test_unit_root_multiplicity_and_removal(p, m, c):
     full = c * systems.polymul(p, *([[1.0, -1.0]] * m))
     assert systems.unit_root_multiplicity(full) == m
-    np.testing.assert_allclose(systems.remove_unit_roots(full, m), c * p, atol=1e-9)
+    np.testing.assert_allclose(systems.remove_unit_roots(full, m), systems.trim_q(c * p), atol=1e-9)
 
 
 def test_unit_root_multiplicity_zero_for_near_one():

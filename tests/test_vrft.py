@@ -1,4 +1,4 @@
-"""Tests of ddmrc.vrft: Virtual Reference Feedback Tuning, T §3.6.2 and §5.1.2.
+"""Tests of ddmrc.virtual_reference (ddmrc.vrft): Virtual Reference Feedback Tuning, T §3.6.2 and §5.1.2.
 
 What VRFT must do, checked here:
 
@@ -23,7 +23,7 @@ from scipy.signal import lfilter
 import ddmrc
 from ddmrc import Experiment, InputError, InputTypeError, plants, signals, structures, systems
 from ddmrc.plants import benchmarks
-from ddmrc.vrft import vrft_problem
+from ddmrc.virtual_reference import vrft_problem
 
 # an ideal controller inside the integral structure: G = 0.3 q^-1 / (1 - 0.7 q^-1),
 # K* = (0.8 - 0.5 q^-1) / (1 - q^-1); the closed loop M = K* G / (1 + K* G) has its poles at

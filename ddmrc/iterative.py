@@ -438,7 +438,7 @@ def _as_rational(C, name):
     if isinstance(C, Structure):
         return Rational.from_structure(C)
     raise InputTypeError(f"`{name}` must be a ddmrc.structures.Structure (e.g. structures.pid(Ts)) or a "
-                         f"ddmrc.ift.Rational / RationalMap, got {type(C).__name__}.")
+                         f"ddmrc.iterative.Rational / RationalMap, got {type(C).__name__}.")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -1985,10 +1985,3 @@ def model_reference_optimum(G, M, structure, rho0, *, F=None, n=4096, max_nfev=2
         return sol.x, np.inf
     return sol.x, float(np.sum(sol.fun ** 2))
 
-
-# The package re-exports the function ``ift`` as ``ddmrc.ift``, which then shadows this module as an attribute of
-# ``ddmrc``.  The other entry points are attached to the function, so that ``ddmrc.ift.ift2``, ``ddmrc.ift.hfs``,
-# ``ddmrc.ift.Rational``, ... work whether ``ddmrc.ift`` resolves to the module or to the function.
-for _name in __all__:
-    setattr(ift, _name, globals()[_name])
-del _name
