@@ -79,8 +79,8 @@ latex:
 
 sphinx:
   extra_extensions:
-    # The generated "Reproduction status" and "Figures side by side" pages (ddmrc/sphinxext.py).
-    - ddmrc.sphinxext
+    # The generated "Reproduction status" and "Figures side by side" pages (ddmrc/book/sphinxext.py).
+    - ddmrc.book.sphinxext
     - sphinx.ext.autodoc
     - sphinx.ext.autosummary
     - sphinx.ext.napoleon

@@ -34,12 +34,16 @@ _NAMES = {
     "qtf": "systems",
     "validate": "validation",
     "vrft": "virtual_reference",
+    # Book-only modules (ddmrc.book, not loaded by ``import ddmrc``), under their old names for now.
+    "diagrams": "book",
+    "precision": "book",
+    "report": "book",
 }
 
 # Submodules reachable as attributes (``ddmrc.signals``, ...).
 _MODULES = ("accuracy", "bounds", "correlation", "data", "errors_in_variables", "evaluation", "exceptions",
-            "export", "identification", "iterative", "modelbased", "montecarlo", "plants", "plotting", "precision",
-            "report", "results", "signals", "solve", "stability", "structures", "systems", "validation",
+            "export", "identification", "iterative", "modelbased", "montecarlo", "plants", "plotting",
+            "results", "signals", "solve", "stability", "structures", "systems", "validation",
             "virtual_reference")
 
 __all__ = sorted(set(_NAMES) | set(_MODULES))

@@ -1,4 +1,4 @@
-"""Tests of ddmrc.diagrams: each thesis block diagram is a figure with its labels and signs, and saves to PNG."""
+"""Tests of ddmrc.book.diagrams: each thesis block diagram is a figure with its labels and signs, and saves to PNG."""
 
 import collections
 import io
@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt
 import pytest
 from matplotlib.figure import Figure
 
-from ddmrc import diagrams
+from ddmrc.book import diagrams
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -252,6 +252,13 @@ def _own_init(cls):
     return None
 
 
+def _defined_in_ddmrc(member):
+    """False for a class member whose code comes from outside ddmrc."""
+    func = member.fget if isinstance(member, property) else getattr(member, "__func__", member)
+    module = getattr(inspect.unwrap(func), "__module__", None) if callable(func) else None
+    return module is None or module.split(".")[0] == "ddmrc"
+
+
 def check_class(cls, where):
     """Problems with a class docstring and with the docstrings of its public methods."""
     own = vars(cls).get("__doc__")
@@ -271,6 +278,8 @@ def check_class(cls, where):
     for name, member in vars(cls).items():
         if name.startswith("_"):
             continue
+        if not _defined_in_ddmrc(member):
+            continue                  # written into the class by a base (matplotlib's Artist adds ``set``)
         mwhere = f"{where}.{name}"
         if isinstance(member, property):
             if not (member.__doc__ or "").strip():

@@ -1,4 +1,4 @@
-"""ddmrc.report: comparisons, expected outcomes, files, and the item list of REPRODUCTION.md."""
+"""ddmrc.book.report: comparisons, expected outcomes, files, and the item list of REPRODUCTION.md."""
 
 import json
 import re
@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ddmrc import report
+from ddmrc.book import report
 from ddmrc.exceptions import InputError, InputTypeError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -214,7 +214,7 @@ def test_record_from_dict_round_trip_and_resolution():
 
 
 def test_at_se_rounds_a_statistic_to_the_decade_of_its_standard_error():
-    from ddmrc.precision import at_se
+    from ddmrc.book.precision import at_se
 
     assert at_se(0.6008, 0.0100) == "0.60"
     assert at_se(2.049e-4, 1.3e-5) == "2.0e-04"

@@ -1,8 +1,8 @@
-"""ddmrc.sphinxext: the book's sphinx-proof numbering (T's numbers from the labels)."""
+"""ddmrc.book.sphinxext: the book's sphinx-proof numbering (T's numbers from the labels)."""
 
 from types import SimpleNamespace
 
-from ddmrc import sphinxext as prf_tnumbers
+from ddmrc.book import sphinxext as prf_tnumbers
 
 
 def _env(labels):

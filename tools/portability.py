@@ -12,12 +12,12 @@ see, the full-precision value of every recorded quantity:
   reference run's executed notebooks (``_build/executed``), where the script looks for the lines
   that checked cells print; without it every line counts as checked;
 * every quantity whose value moved at all, with its *margin*: the distance from the value to the
-  nearest rounding boundary of its printed digits (:meth:`ddmrc.report.Record.resolution`), divided by
+  nearest rounding boundary of its printed digits (:meth:`ddmrc.book.report.Record.resolution`), divided by
   how far it moved.  A value printed as a bound (``below 5e-11``) has the margin bound / value.  A
   margin below 30 is listed as fragile: a machine that moves the value 30 times as far as this second
   configuration did would print another digit (a closed-loop simulation with quantisation moved
   by about twice as much on another processor).  Print such a quantity at a coarser resolution (a
-  bound, fewer digits, ``digits=`` of :func:`ddmrc.report.record`) or make it less sensitive.
+  bound, fewer digits, ``digits=`` of :func:`ddmrc.book.report.record`) or make it less sensitive.
   Quantities whose lines only unchecked cells print are listed apart: they may move.
 """
 
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddmrc import report
+from ddmrc.book import report
 
 FRAGILE = 30.0
 

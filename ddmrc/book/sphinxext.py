@@ -1,6 +1,6 @@
-"""Sphinx extension: pages generated from reproduction records (:mod:`ddmrc.report`).
+"""Sphinx extension: pages generated from reproduction records (:mod:`ddmrc.book.report`).
 
-Add ``ddmrc.sphinxext`` to the Sphinx extensions (the book does, in ``book/_config.yml``).
+Add ``ddmrc.book.sphinxext`` to the Sphinx extensions (the book does, in ``book/_config.yml``).
 
 Directives
 ----------
@@ -8,9 +8,9 @@ Directives
     One row per item of ``book/data/REPRODUCTION.md`` (figure, table, example of T, P and B) with the
     published value, ours, the tolerance and the outcome (matches / differs, linked to the notebook
     section that explains it / not yet reproduced), read from the JSON files that
-    :func:`ddmrc.report.record` writes while the notebooks run (``_build/reproduction``).
+    :func:`ddmrc.book.report.record` writes while the notebooks run (``_build/reproduction``).
 ``reproduction-figures``
-    Every figure saved with :func:`ddmrc.report.figure`, beside the description of the thesis's figure.
+    Every figure saved with :func:`ddmrc.book.report.figure`, beside the description of the thesis's figure.
 
 The pages that use these directives are read *last* (``env-before-read-docs``), after every notebook
 has been executed in the same build, so the records are those of this build.  With execution off
@@ -29,6 +29,9 @@ from docutils.parsers.rst import Directive
 from sphinx.addnodes import pending_xref
 from sphinx.util import logging
 
+from . import report
+from .precision import fmt
+
 __all__ = ["setup", "renumber"]
 
 logger = logging.getLogger(__name__)
@@ -38,24 +41,11 @@ GENERATED_DIRECTIVES = ("reproduction-status", "reproduction-figures")
 STATUS_TEXT = {"matches": "✔ matches", "differs": "✘ differs", "missing": "– not yet reproduced"}
 
 
-def _report():
-    from . import report
-
-    return report
-
-
 def _load(app):
-    report = _report()
     root = Path(app.srcdir)
     items = report.parse_items((root / report.ITEMS_FILE).read_text(encoding="utf-8"))
     sessions = report.load_records(root / app.config.ddmrc_report_dir)
     return items, sessions
-
-
-def _fmt(x):
-    from .precision import fmt
-
-    return fmt(x)
 
 
 def _doc_link(notebook, text=None):
@@ -176,8 +166,8 @@ class ReproductionStatus(Directive):
                         where += _doc_link(r["notebook"])
                     quantity = nodes.paragraph("", "", nodes.emphasis("", r["quantity"]))
                     rows.append([head if k == 0 else "",
-                                 [quantity, nodes.paragraph("", f"{r['source']}: {_fmt(r['thesis'])}{unit}")],
-                                 f"{_fmt(r['ours'])}{unit}",
+                                 [quantity, nodes.paragraph("", f"{r['source']}: {fmt(r['thesis'])}{unit}")],
+                                 f"{fmt(r['ours'])}{unit}",
                                  [nodes.paragraph("", r["tolerance_text"]), nodes.paragraph("", r.get("detail", ""))],
                                  status, where])
             out.append(_table(["Item", "Published", "Ours", "Tolerance", "Outcome", "Notebook"], rows,
@@ -349,7 +339,7 @@ def setup(app):
     Notes
     -----
     Not in T: book infrastructure.  ``ddmrc_report_dir`` (default ``"_build/reproduction"``, relative
-    to the source folder) is where :func:`ddmrc.report.start` writes by default.
+    to the source folder) is where :func:`ddmrc.book.report.start` writes by default.
     """
     app.setup_extension("sphinx_proof")
     app.connect("env-get-updated", renumber, priority=900)

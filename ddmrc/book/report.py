@@ -31,6 +31,7 @@ True
 from __future__ import annotations
 
 import datetime as _dt
+import difflib
 import json
 import math
 import os
@@ -40,9 +41,12 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import fisher_exact
 
+from .. import __version__
+from ..exceptions import InputError, InputTypeError
+from ..montecarlo import binomial_interval
 from . import precision
-from .exceptions import InputError, InputTypeError
 
 __all__ = ["record", "figure", "start", "session", "counts", "se", "rel", "interval", "Tolerance", "Record",
            "ReproductionError", "load_records", "items", "parse_items", "ITEMS_FILE", "default_directory"]
@@ -335,7 +339,7 @@ class Record:
     def shown(self):
         """``ours`` as the one-line form prints it: at the resolution of the tolerance.
 
-        :func:`ddmrc.precision.shown`: an absolute tolerance ``t`` resolves the decade of ``2 t``
+        :func:`ddmrc.book.precision.shown`: an absolute tolerance ``t`` resolves the decade of ``2 t``
         (``t = 0.005`` prints two decimals), a standard error its own decade; a value that rounds to
         zero prints as a bound (``below 5e-11``); ``digits=`` of :func:`record` overrides it.
 
@@ -390,15 +394,11 @@ def _compare(ours, thesis, tol):
         raise InputError(f"`thesis` is None: a {tol.kind!r} tolerance needs the published value "
                          "(use report.interval(lo, hi) or tolerance=None for a claim).")
     if tol.kind == "counts":
-        from scipy.stats import fisher_exact
-
         k1, k2 = int(ours), int(thesis)
         n1, n2 = tol.n, tol.n_thesis
         if not (0 <= k1 <= n1 and 0 <= k2 <= n2):
             raise InputError(f"counts must lie in [0, n]: ours {k1} of {n1}, thesis {k2} of {n2}.")
         p = float(fisher_exact([[k1, n1 - k1], [k2, n2 - k2]])[1])
-        from .montecarlo import binomial_interval
-
         _, lo, hi, _ = binomial_interval(k1, n1)
         return p >= tol.level, p, f"Fisher p = {p:.3g}; ours {k1}/{n1}, Wilson 95 % [{lo:.3f}, {hi:.3f}]"
     a = np.asarray(ours, dtype=float)
@@ -458,8 +458,6 @@ class _Session:
     def save(self):
         if self.path is None:
             return
-        from . import __version__
-
         data = {"notebook": self.notebook, "started": self.started, "ddmrc_version": __version__,
                 "records": [r.to_dict() for r in self.records], "figures": self.figures}
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -636,8 +634,6 @@ def _check_item(item):
         return
     known = [i["item"] for i in items(_SESSION.path.parent.parent.parent)] or [i["item"] for i in items()]
     if known and item not in known:
-        import difflib
-
         close = difflib.get_close_matches(item, known, n=3, cutoff=0.4)
         raise InputError(f"`item` {item!r} is not an item of {ITEMS_FILE}"
                          + (f"; did you mean {', '.join(map(repr, close))}?" if close else "."))
@@ -700,7 +696,7 @@ def load_records(directory):
 
     Notes
     -----
-    Not in T: book infrastructure. Used by ddmrc.sphinxext to build the generated pages.
+    Not in T: book infrastructure. Used by ddmrc.book.sphinxext to build the generated pages.
     """
     d = Path(directory)
     out = []

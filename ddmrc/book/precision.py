@@ -5,7 +5,7 @@ out again on a reader's machine, whose BLAS kernels, SIMD and libm round differe
 holds the rules by which such a cell prints a number (README, "Checked outputs"):
 
 * :func:`shown`: a reproduced quantity at the resolution of its tolerance (what
-  :meth:`ddmrc.report.Record.shown` prints);
+  :meth:`ddmrc.book.report.Record.shown` prints);
 * :func:`at_se`: a Monte Carlo statistic at the digits its standard error allows;
 * :func:`at`: a number rounded to a power of ten, a value that rounds to zero as a bound
   (``below 5e-11``), never as machine-precision digits;
@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .exceptions import InputError
+from ..exceptions import InputError
 
 __all__ = ["fmt", "at", "step", "shown", "at_se"]
 
@@ -102,12 +102,12 @@ def at(x, q):
 
 
 def step(x, tolerance, thesis=None, digits=None):
-    """The power of ten that :func:`shown` rounds ``x`` to, for a tolerance of :mod:`ddmrc.report`.
+    """The power of ten that :func:`shown` rounds ``x`` to, for a tolerance of :mod:`ddmrc.book.report`.
 
     Parameters
     ----------
     x : float
-    tolerance : ddmrc.report.Tolerance
+    tolerance : ddmrc.book.report.Tolerance
         Its ``kind`` (``"abs"``, ``"rel"``, ``"se"``, ``"interval"``, ``"counts"``, ``"exact"``),
         ``value``, ``low`` and ``high`` decide the resolution.
     thesis : float or array_like, optional
@@ -128,7 +128,7 @@ def step(x, tolerance, thesis=None, digits=None):
 
     Examples
     --------
-    >>> from ddmrc.report import Tolerance
+    >>> from ddmrc.book.report import Tolerance
     >>> step(132.85, Tolerance("abs", value=0.05)), step(0.6, Tolerance("se", value=0.013))
     (0.1, 0.01)
     """
@@ -162,7 +162,7 @@ def shown(x, tolerance, thesis=None, digits=None):
     Parameters
     ----------
     x : float, int, bool, str, None or array_like
-    tolerance : ddmrc.report.Tolerance
+    tolerance : ddmrc.book.report.Tolerance
     thesis : float or array_like, optional
     digits : int, optional
         Significant digits instead of the tolerance's resolution.
@@ -175,11 +175,11 @@ def shown(x, tolerance, thesis=None, digits=None):
 
     Notes
     -----
-    Not in T: book infrastructure; the one-line form of :class:`ddmrc.report.Record`.
+    Not in T: book infrastructure; the one-line form of :class:`ddmrc.book.report.Record`.
 
     Examples
     --------
-    >>> from ddmrc.report import Tolerance
+    >>> from ddmrc.book.report import Tolerance
     >>> shown(0.2458, Tolerance("abs", value=0.005)), shown([0.53, 17.08], Tolerance("abs", value=0.05))
     ('0.25', '[0.5, 17.1]')
     """

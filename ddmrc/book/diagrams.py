@@ -13,7 +13,7 @@ caption: the error signals (2.10), (2.11), (2.19), (4.2), (4.3) and the loop of 
 Examples
 --------
 >>> import io
->>> from ddmrc.diagrams import open_loop_experiment
+>>> from ddmrc.book.diagrams import open_loop_experiment
 >>> fig = open_loop_experiment()
 >>> labels = {t.get_text() for t in fig.axes[0].texts}
 >>> {"$G$", "$M$", "$1-M$", "$L$", "$y$", "$v$"} <= labels
@@ -41,6 +41,8 @@ __all__ = [
     "stability_test_open_loop",
     "stability_test_closed_loop",
     "FIGURES",
+    "DiagramFigure",
+    "Sketch",
 ]
 
 _LW = 1.0           # line width [pt]
@@ -61,8 +63,14 @@ def _width(label):
     return max(1.2, round(inches / _INCH + 0.6, 1))
 
 
-class _DiagramFigure(Figure):
-    """A pyplot-free white figure that shows itself in Jupyter even before pyplot set up the inline backend."""
+class DiagramFigure(Figure):
+    """A pyplot-free white figure that shows itself in Jupyter even before pyplot set up the inline backend.
+
+    Notes
+    -----
+    Not in T: the canvas of the block diagrams (T Fig. 2.1-2.4, 3.1, 4.1, 4.2) and of
+    :mod:`ddmrc.book.fammdd_diagrams` (T Fig. 2.6-2.8).
+    """
 
     def __init__(self):
         super().__init__(facecolor="white")
@@ -88,21 +96,55 @@ class _Node:
     S = property(lambda self: (self.x, self.y - self.hh))
 
 
-class _Sketch:
-    """A schemdraw drawing in explicit coordinates (x to the right, y up, one block is 0.8 high)."""
+class Sketch:
+    """A schemdraw drawing in explicit coordinates (x to the right, y up, one block is 0.8 high).
+
+    Notes
+    -----
+    Not in T: the drawing helper behind every block diagram of this module (T Fig. 2.1-2.4, 3.1, 4.1,
+    4.2) and of :mod:`ddmrc.book.fammdd_diagrams` (T Fig. 2.7, 2.8).
+    """
 
     def __init__(self):
         self.d = schemdraw.Drawing(show=False, canvas="matplotlib")
         self.d.config(lw=_LW, fontsize=_FONTSIZE, font="serif", mathfont="cm", color="black", margin=_MARGIN)
 
     def block(self, x, y, label, w=None):
-        """Box centred at ``(x, y)`` with a mathtext label, by default just wide enough for it."""
+        """Box centred at ``(x, y)`` with a mathtext label, by default just wide enough for it.
+
+        Parameters
+        ----------
+        x, y : float
+            Centre of the box (drawing units).
+        label : str
+            Mathtext label.
+        w : float, optional
+            Width; by default just wide enough for ``label``.
+
+        Returns
+        -------
+        _Node
+            The box, with its ports ``W``, ``E``, ``N``, ``S``.
+        """
         w = _width(label) if w is None else w
         self.d.add(dsp.Box(w=w, h=_H).anchor("center").at((x, y)).label(label))
         return _Node(x, y, w / 2, _H / 2)
 
     def sum(self, x, y, **signs):
-        """Summing junction at ``(x, y)``; ``signs`` maps the ports of its inputs to ``"+"`` or ``"-"``."""
+        """Summing junction at ``(x, y)``; ``signs`` maps the ports of its inputs to ``"+"`` or ``"-"``.
+
+        Parameters
+        ----------
+        x, y : float
+            Centre of the junction (drawing units).
+        **signs : str
+            ``"+"`` or ``"-"`` by the port (``W``, ``E``, ``N``, ``S``) an input enters.
+
+        Returns
+        -------
+        _Node
+            The junction, with its ports.
+        """
         self.d.add(dsp.Circle(radius=_R).anchor("center").at((x, y)))
         for port, sign in signs.items():
             dx, dy = _SIGN_OFFSET[port]
@@ -110,25 +152,68 @@ class _Sketch:
         return _Node(x, y, _R, _R)
 
     def dot(self, xy, open=False):
-        """Branch point (``open``: the end of a cut wire)."""
+        """Branch point (``open``: the end of a cut wire).
+
+        Parameters
+        ----------
+        xy : tuple of float
+            Where the point goes.
+        open : bool, optional
+            An open circle (the end of a cut wire) instead of a filled dot.
+
+        Returns
+        -------
+        tuple of float
+            ``xy``.
+        """
         self.d.add(dsp.Dot(radius=0.08 if open else 0.06, open=open).at(xy))
         return xy
 
     def wire(self, *points, arrow=True):
-        """Polyline through ``points``, with an arrowhead at the last one."""
+        """Polyline through ``points``, with an arrowhead at the last one.
+
+        Parameters
+        ----------
+        *points : tuple of float
+            The corners of the wire, in order.
+        arrow : bool, optional
+            Put an arrowhead at the last point.
+        """
         for i, (p, q) in enumerate(zip(points[:-1], points[1:])):
             last = arrow and i == len(points) - 2
             element = dsp.Arrow(arrowwidth=0.16, arrowlength=0.24) if last else dsp.Line()
             self.d.add(element.at(p).to(q))
 
     def text(self, x, y, s, ha="center", va="center", size=None):
-        """Text at ``(x, y)`` (mathtext between dollars)."""
+        """Text at ``(x, y)`` (mathtext between dollars).
+
+        Parameters
+        ----------
+        x, y : float
+            Anchor of the text.
+        s : str
+            The text.
+        ha, va : str, optional
+            Horizontal and vertical alignment, as in matplotlib.
+        size : float, optional
+            Font size [pt]; by default that of the labels.
+        """
         text = elm.Element().at((x, y)).theta(0)
         text.segments.append(SegmentText((0, 0), s, align=(ha, va), fontsize=size or _FONTSIZE))
         self.d.add(text)
 
     def signal(self, xy, s, where="above"):
-        """Signal name next to a wire: ``above`` a horizontal one, ``right`` or ``left`` of a vertical one."""
+        """Signal name next to a wire: ``above`` a horizontal one, ``right`` or ``left`` of a vertical one.
+
+        Parameters
+        ----------
+        xy : tuple of float
+            A point of the wire.
+        s : str
+            The signal's name.
+        where : {"above", "right", "left"}, optional
+            Side of the wire.
+        """
         x, y = xy
         if where == "above":
             self.text(x, y + 0.12, s, va="bottom")
@@ -138,7 +223,15 @@ class _Sketch:
             self.text(x - 0.14, y, s, ha="right")
 
     def source(self, xy, s):
-        """Name of an exogenous signal, left of the start ``xy`` of its wire."""
+        """Name of an exogenous signal, left of the start ``xy`` of its wire.
+
+        Parameters
+        ----------
+        xy : tuple of float
+            Start of the signal's wire.
+        s : str
+            The signal's name.
+        """
         self.text(xy[0] - 0.1, xy[1], s, ha="right")
 
     def finish(self, ax=None):
@@ -146,9 +239,19 @@ class _Sketch:
 
         By default on a new pyplot-free figure sized to the drawing; on a given axes smaller than that,
         the text shrinks with the drawing so that the labels still fit in their blocks.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw into.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure of ``ax`` (or the new one).
         """
         new = ax is None
-        fig = _DiagramFigure() if new else ax.figure
+        fig = DiagramFigure() if new else ax.figure
         ax = fig.add_axes((0, 0, 1, 1)) if new else ax
         ntexts = len(ax.texts)
         self.d.draw(show=False, canvas=ax)
@@ -261,7 +364,7 @@ def open_loop_experiment(ax=None):
     -----
     T Fig. 2.1 and (2.10) (T §2.2.1).
     """
-    sk = _Sketch()
+    sk = Sketch()
     _open_loop_scheme(sk, [r"$1-M$", r"$K(\rho)$"], "$M$", "$L$", r"$\varepsilon_c$")
     return sk.finish(ax)
 
@@ -283,7 +386,7 @@ def open_loop_experiment_one_minus_m(ax=None):
     -----
     T Fig. 2.3 (T §2.3, ``F = 1``, ``L = 1 - M`` in (2.10)).
     """
-    sk = _Sketch()
+    sk = Sketch()
     _open_loop_scheme(sk, [r"$1-M$", r"$K(\rho)$"], "$M$", "$1-M$", r"$\varepsilon_c$")
     return sk.finish(ax)
 
@@ -306,7 +409,7 @@ def closed_loop_experiment(ax=None):
     -----
     T Fig. 2.2 and (2.11) (T §2.2.2).
     """
-    sk = _Sketch()
+    sk = Sketch()
     p = _closed_loop_experiment(sk, "$K_s$")
     out = _series(sk, p["y"], [r"$1-M$", r"$K(\rho)$"], 7.9, 0)
     se = sk.sum(out[0] + 1.0, 1.8, W="+", S="-")
@@ -337,7 +440,7 @@ def controller_identification(ax=None):
     -----
     T Fig. 2.4, (2.18)-(2.19) (T §2.3.1).
     """
-    sk = _Sketch()
+    sk = Sketch()
     sk.source((0, 0), "$r$")
     g = sk.block(1.3, 0, "$G$")
     sk.wire((0, 0), g.W)
@@ -388,7 +491,7 @@ def stability_interconnection(opened=False, ax=None):
     -----
     T Fig. 3.1, Theorem 3.1 and (3.1)-(3.2) (T §3.1).
     """
-    sk = _Sketch()
+    sk = Sketch()
     sk.source((0, 0), "$r$")
     s1 = sk.sum(1.2, 0, W="+", S="-")
     sk.wire((0, 0), s1.W)
@@ -440,7 +543,7 @@ def stability_test_open_loop(ax=None):
     -----
     T Fig. 4.1 and (4.2), Lemma 4.1 case a) (stable minimum-phase plants, T §4.2).
     """
-    sk = _Sketch()
+    sk = Sketch()
     _open_loop_scheme(sk, ["$K$", r"$1-X(\rho)$"], r"$X(\rho)$", None, r"$\varepsilon_s$")
     return sk.finish(ax)
 
@@ -463,7 +566,7 @@ def stability_test_closed_loop(ax=None):
     -----
     T Fig. 4.2 and (4.3), Lemma 4.1 case b) (unstable minimum-phase plants, T §4.2).
     """
-    sk = _Sketch()
+    sk = Sketch()
     p = _closed_loop_experiment(sk, "$K_0$")
     out = _series(sk, p["y"], ["$K$", r"$X(\rho)$"], 7.9, 0)
     se = sk.sum(out[0] + 1.0, -3.2, W="-", N="-", S="+")
