@@ -1,4 +1,4 @@
-"""Tests of ddmrc.iterative (ddmrc.ift): Iterative Feedback Tuning (B = Bindi 2003), the iterative peer of T's one-shot methods."""
+"""Tests of ddmrc.iterative: Iterative Feedback Tuning (B = Bindi 2003), the iterative peer of T's one-shot methods."""
 
 import control
 import numpy as np
@@ -27,21 +27,6 @@ class Stepped:
 
     def step(self, u):
         return self.lp.step(u)
-
-
-class Bindi3:
-    """The noise-free nonlinear system of B §3."""
-
-    Ts = 1.0
-
-    def reset(self, seed=None):
-        self.x = self.z = 0.0
-        return self.z
-
-    def step(self, u):
-        x, z = self.x, self.z
-        self.x, self.z = x - 0.1 * x ** 3 - 0.1 * u, z - 0.2 * x ** 3 - 0.2 * z ** 3
-        return self.z
 
 
 def fd_gradient(f, rho, h=1e-6):
@@ -242,13 +227,13 @@ def test_nonlinear_plant_and_divergence():
     r = np.where(t < 125, 1.0, -1.0)
     Td = qtf([0, 0.05], [1, -0.95], 1)
     K = structures.integral(3)
-    J0 = I.criterion(Bindi3(), K, [0.02, 0, 0, 0], r=r, M=Td, scale="sum", noise=True)
+    J0 = I.criterion(I.Bindi3(), K, [0.02, 0, 0, 0], r=r, M=Td, scale="sum", noise=True)
     assert J0 == pytest.approx(56.0030, abs=1e-4)                   # B's J_0
-    res = I.ift(Bindi3(), K, [0.02, 0, 0, 0], r=r, M=Td, iterations=5, step=0.5, scale="sum")
+    res = I.ift(I.Bindi3(), K, [0.02, 0, 0, 0], r=r, M=Td, iterations=5, step=0.5, scale="sum")
     assert res.J[-1] < 0.3 * res.J[0] and res.halvings > 0          # the first full step is rejected
     assert np.isnan(res.J_nominal).all()
     with pytest.raises(ddmrc.InputError, match="does not stabilise"):
-        I.ift(Bindi3(), K, [-0.5, 0, 0, 0], r=r, M=Td, iterations=1)
+        I.ift(I.Bindi3(), K, [-0.5, 0, 0, 0], r=r, M=Td, iterations=1)
 
 
 def test_masks():

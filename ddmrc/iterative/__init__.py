@@ -52,7 +52,8 @@ The modules of the subpackage, in the order of the data line:
 * ``tuning``: :func:`ift` and :func:`ift2`; ``hfs_scheme``: :func:`hfs`; ``masks``: the time weights;
 * ``evaluate``: :func:`response`, :func:`criterion`, :func:`gradient_estimate`;
 * ``optima``: :func:`known_plant_optimum`, :func:`model_reference_optimum`;
-* ``results``: :class:`IFTResult`, :class:`IFTIteration`, :class:`HFSResult`.
+* ``results``: :class:`IFTResult`, :class:`IFTIteration`, :class:`HFSResult`;
+* ``plants``: the plants of B that the book's IFT notebooks share (:class:`Bindi3`, :func:`robot_joint`, B's PID).
 """
 
 from .evaluate import criterion, gradient_estimate, response
@@ -60,9 +61,10 @@ from .hfs_scheme import hfs
 from .masks import decreasing_mask, mask
 from .optima import known_plant_optimum, model_reference_optimum
 from .parameterisations import Rational, RationalMap
+from .plants import Bindi3, pid_gains, pid_parameters, robot_joint, tustin_pid, zoh
 from .results import HFSResult, IFTIteration, IFTResult
 from .tuning import ift, ift2
 
 __all__ = ["ift", "ift2", "hfs", "IFTResult", "IFTIteration", "HFSResult", "Rational", "RationalMap", "mask",
            "decreasing_mask", "gradient_estimate", "criterion", "response", "known_plant_optimum",
-           "model_reference_optimum"]
+           "model_reference_optimum", "Bindi3", "robot_joint", "tustin_pid", "pid_parameters", "pid_gains", "zoh"]
