@@ -23,15 +23,16 @@ of periods nor with the number of parameters beyond forming ``A``.
 import time
 
 import numpy as np
+from scipy.signal import lfilter
 
 from .data import Experiment
+from .design import DesignProblem, design
 from .exceptions import InputError, InputTypeError
-from .results import tuning_result
 from .signals import windowed_spectrum
-from .solve import LinearProblem, solve_problem, solver_tolerance
-from .stability import check_delta_N, solve_circulant_lmi, stability_constraint
+from .solve import LinearProblem
+from .stability import check_delta_N
 from .structures import Structure
-from .systems import polyval_q, as_tf, check_model, check_one_minus, is_stable, one_minus, qcoeffs
+from .systems import as_tf, check_model, check_one_minus, is_stable, one_minus, polyval_q, qcoeffs
 
 __all__ = ["cbt", "correlation_problem"]
 
@@ -135,7 +136,6 @@ def _periodic_problem(exp, mn, md, structure, lags, L, F):
 
 
 def _nonperiodic_problem(exp, mn, md, structure, lags, L, F, l2):
-    from scipy.signal import lfilter
     N = exp.N
     l1 = int(np.abs(lags).max())
     if l1 >= N // 2:
@@ -196,12 +196,10 @@ def correlation_problem(experiment, M, structure, *, l1, F=None, instruments="tw
 
     Returns
     -------
-    problem : LinearProblem
-        ``A`` and ``b`` with ``f_{N,l1}(rho) = b - A rho``.
-    lags : ndarray of int
-        The lags of the instruments (``-l1..l1`` or ``0..l1``).
-    filter_name : str
-        Which filter ``L`` was used (for reports).
+    DesignProblem
+        ``least_squares`` holds ``A`` and ``b`` with ``f_{N,l1}(rho) = b - A rho``; ``info`` the
+        ``lags`` of the instruments (``-l1..l1`` or ``0..l1``) and ``L``, which filter was used (for
+        reports).  It unpacks as the tuple ``(problem, lags, filter_name)`` of earlier versions.
 
     Raises
     ------
@@ -224,7 +222,11 @@ def correlation_problem(experiment, M, structure, *, l1, F=None, instruments="tw
         prob, lname = _periodic_problem(experiment, mn, md, structure, lags, L, F)
     else:
         prob, lname = _nonperiodic_problem(experiment, mn, md, structure, lags, L, F, l1 if l2 is None else l2)
-    return prob, lags, lname
+    method = ("CbT " + ("closed loop" if experiment.closed_loop else "open loop")
+              + (", periodic" if experiment.periodic else ""))
+    return DesignProblem(prob, structure, experiment, Ms=None if experiment.closed_loop else M, method=method,
+                         l2=None if experiment.periodic else (l1 if l2 is None else l2),
+                         info={"lags": lags, "L": lname}, legacy=(lags, lname))
 
 
 def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instruments="two-sided", solver=None,
@@ -335,33 +337,7 @@ def cbt(experiment, M, structure, *, l1, F=None, delta_N=None, Ms=None, instrume
                              "input `u2` in the Experiment; pass u1= or u2= when building it.")
         if not want and experiment.closed_loop:
             raise InputError("scheme='open-loop' was asked for closed-loop data (the Experiment has u1/u2).")
-    delta_N = check_delta_N(delta_N)
-    if form not in ("dft", "lmi"):
-        raise InputError(f"`form` must be 'dft' or 'lmi', got {form!r}.")
-    if form == "lmi" and delta_N is not None and (not experiment.periodic or experiment.closed_loop):
-        what = "closed-loop" if experiment.closed_loop else "non-periodic"
-        raise InputError(f"`form`='lmi' (the circulant LMI (3.26) of Theorem 3.5) needs open-loop periodic data; these "
-                         f"are {what}. Use form='dft' (the cones (3.16) for periodic data, (3.10) with windowed "
-                         "spectra otherwise), or declare `period` for data in periodic steady state.")
-    prob, lags, lname = correlation_problem(experiment, M, structure, l1=l1, F=F, instruments=instruments,
-                                            L=L, l2=l2)
-    ms = Ms if Ms is not None else (None if experiment.closed_loop else M)
-    if not experiment.periodic and l2 is None:
-        l2 = int(l1)
-    con = stability_constraint(experiment, structure, delta_N=delta_N, Ms=ms, frequencies=frequencies, l2=l2)
-    t1 = time.perf_counter()
-    if delta_N is not None and form == "lmi":
-        out = solve_circulant_lmi(prob, experiment, structure, Ms=ms, delta_N=delta_N, solver=solver,
-                                  solver_options=solver_options)
-    else:
-        out = solve_problem(prob, con if delta_N is not None else None, method=method, solver=solver,
-                            solver_options=solver_options)
-    t2 = time.perf_counter()
-    if delta_N is not None and form == "lmi":
-        tol = max(1e-5, solver_tolerance(solver, solver_options))
-        out.active = np.abs(con.values(out.rho)) >= delta_N * (1 - tol)
-    method_name = ("CbT " + ("closed loop" if experiment.closed_loop else "open loop")
-                   + (", periodic" if experiment.periodic else ""))
-    return tuning_result(out, con, structure, experiment.Ts, delta_N=delta_N, method=method_name,
-                         timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
-                         info={"lags": lags, "L": lname, "problem": prob, "form": form})
+    check_delta_N(delta_N)
+    prob = correlation_problem(experiment, M, structure, l1=l1, F=F, instruments=instruments, L=L, l2=l2)
+    return design(prob, delta_N=delta_N, Ms=Ms, frequencies=frequencies, form=form, solver=solver, method=method,
+                  solver_options=solver_options, start=t0)

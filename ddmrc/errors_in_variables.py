@@ -31,22 +31,53 @@ import time
 import numpy as np
 
 from .data import Experiment
+from .design import DesignProblem, design
 from .exceptions import InputError, InputTypeError
-from .results import tuning_result
-from .solve import LinearProblem, solve_problem
-from .stability import check_delta_N, stability_constraint
+from .solve import LinearProblem
+from .stability import check_delta_N
 from .structures import Structure
-from .systems import polyval_q, check_model, check_one_minus, one_minus, polymul
+from .systems import check_model, check_one_minus, one_minus, polymul, polyval_q
 
-__all__ = ["eiv", "eiv_problem"]
+__all__ = ["eiv", "eiv_problem", "check_periodic_open_loop", "scheme_filters_at_lines"]
 
 
 # ----------------------------------------------------------------------------------------------
 # shared with ddmrc.modelbased: checks and the signals of T Fig 2.4 at the DFT lines
 # ----------------------------------------------------------------------------------------------
 
-def _check_inputs(experiment, M, structure, method):
-    """Validate the arguments of the periodic open-loop estimators; returns ``(mn, md, onum, oden)``."""
+def check_periodic_open_loop(experiment, M, structure, method):
+    """Check the arguments of the periodic open-loop estimators (EIV, model-based) and prepare ``1 - M``.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        Open-loop periodic data (T Fig 2.1, A5).
+    M : control.TransferFunction
+        Reference model.
+    structure : Structure
+        Controller parameterisation.
+    method : str
+        Name of the estimator, for the messages.
+
+    Returns
+    -------
+    mn, md : ndarray
+        ``M`` in q^-1 coefficients.
+    onum, oden : ndarray
+        ``1 - M`` in q^-1 coefficients.
+
+    Raises
+    ------
+    InputError
+        Non-periodic or closed-loop data, ``M = 1``, a reference model without the zeros of ``1 - M``
+        at 1 that the structure's integrators need, or a period shorter than the number of parameters.
+    InputTypeError
+        Arguments of the wrong type.
+
+    Notes
+    -----
+    The conditions of T §5.1 (open loop, stable plant, A5) and of Theorem 5.2 (``Np >= n_rho``).
+    """
     if not isinstance(experiment, Experiment):
         raise InputTypeError(f"`experiment` must be a ddmrc.Experiment, got {type(experiment).__name__}.")
     if not isinstance(structure, Structure):
@@ -72,8 +103,32 @@ def _check_inputs(experiment, M, structure, method):
     return mn, md, onum, oden
 
 
-def _line_filters(structure, mn, md, onum, oden, n):
-    """``(1 - M) M`` and ``P = beta (1 - M)^2`` (integrators cancelled) at the ``n`` DFT lines ``2 pi k / n``."""
+def scheme_filters_at_lines(structure, mn, md, onum, oden, n):
+    """The filters of the tuning scheme of T Fig 2.4 at the ``n`` DFT lines ``2 pi k / n``.
+
+    Parameters
+    ----------
+    structure : Structure
+        Controller parameterisation ``beta``.
+    mn, md : array_like
+        ``M`` in q^-1 coefficients.
+    onum, oden : array_like
+        ``1 - M`` in q^-1 coefficients.
+    n : int
+        Number of lines.
+
+    Returns
+    -------
+    sM : ndarray of complex, shape (n,)
+        ``(1 - M) M``, which makes ``s = (1 - M) M r``.
+    P : ndarray of complex, shape (n_params, n)
+        ``beta (1 - M)^2`` with the integrators of ``beta`` cancelled against the zeros at 1, which
+        makes the regressor ``phi = P y``.
+
+    Notes
+    -----
+    ``s`` and ``phi`` of T (2.19)-(2.20), in periodic steady state.
+    """
     w = 2 * np.pi * np.arange(n) / n
     sM = polyval_q(polymul(onum, mn), w) / polyval_q(polymul(oden, md), w)
     P = structure.freqresp_times(w, polymul(onum, onum), polymul(oden, oden), name="(1 - M)^2")
@@ -100,12 +155,11 @@ def eiv_problem(experiment, M, structure, *, filtering="period"):
 
     Returns
     -------
-    problem : LinearProblem
-        ``problem.A`` is ``R`` (the ``n_p - 1`` blocks ``R^(m)`` stacked,
-        ``(n_p - 1) n_rho x n_rho``) and ``problem.b`` is ``r``.
-    info : dict
-        ``R0_hat`` (the mean of the blocks, an estimate of ``R_0`` (5.28)), ``r_bar``, ``filtering``
-        and ``n_periods``.
+    DesignProblem
+        ``least_squares.A`` is ``R`` (the ``n_p - 1`` blocks ``R^(m)`` stacked,
+        ``(n_p - 1) n_rho x n_rho``) and ``least_squares.b`` is ``r``; ``info`` holds ``R0_hat`` (the
+        mean of the blocks, an estimate of ``R_0`` (5.28)), ``r_bar``, ``filtering`` and
+        ``n_periods``.  It unpacks as the tuple ``(problem, info)`` of earlier versions.
 
     Raises
     ------
@@ -119,7 +173,7 @@ def eiv_problem(experiment, M, structure, *, filtering="period"):
     ``R`` and ``r`` of (5.23), built from the instruments (5.19) without forming them (module
     docstring); the blocks tend to ``R_0`` and ``r`` to ``r_0``, (5.29)-(5.30).
     """
-    mn, md, onum, oden = _check_inputs(experiment, M, structure, "the EIV estimate")
+    mn, md, onum, oden = check_periodic_open_loop(experiment, M, structure, "the EIV estimate")
     if filtering not in ("period", "record"):
         raise InputError(f"`filtering` must be 'period' (each period filtered cyclically) or 'record' (the whole "
                          f"record filtered cyclically, state carried across periods), got {filtering!r}.")
@@ -131,7 +185,7 @@ def eiv_problem(experiment, M, structure, *, filtering="period"):
     n = structure.n_params
     ybar = experiment.averaged["y"]
     rbar = experiment.averaged["r"]
-    sM, P = _line_filters(structure, mn, md, onum, oden, Np)
+    sM, P = scheme_filters_at_lines(structure, mn, md, onum, oden, Np)
     # every block of r: r-bar = 1/Np sum_t phi-bar(t) s(t), phi-bar = P y-bar, s = (1 - M) M r (one period)
     S = sM * np.fft.fft(rbar)
     Ybar = np.fft.fft(ybar)
@@ -143,7 +197,7 @@ def eiv_problem(experiment, M, structure, *, filtering="period"):
         Pl = P
     else:
         Yn = np.fft.fft(experiment.y)                           # N lines, w = 2 pi l / N
-        _, Pl = _line_filters(structure, mn, md, onum, oden, N)
+        _, Pl = scheme_filters_at_lines(structure, mn, md, onum, oden, N)
         # line l contributes to the group nu = l mod n_p (e^{2 pi i l m Np / N} = e^{2 pi i nu m / n_p})
         Wgt = (np.abs(Yn) ** 2 / N ** 2).reshape(Np, n_p).T      # (n_p, Np): [nu, l // n_p]
         Pl = Pl.reshape(n, Np, n_p)                             # [a, l // n_p, nu]
@@ -155,7 +209,8 @@ def eiv_problem(experiment, M, structure, *, filtering="period"):
     A = blocks[1:].reshape((n_p - 1) * n, n)
     b = np.tile(r_bar, n_p - 1)
     info = {"R0_hat": blocks[1:].mean(axis=0), "r_bar": r_bar, "filtering": filtering, "n_periods": n_p}
-    return LinearProblem(A, b), info
+    return DesignProblem(LinearProblem(A, b), structure, experiment, Ms=M, method="EIV periodic", info=info,
+                         legacy=(info,))
 
 
 def eiv(experiment, M, structure, *, filtering="period", delta_N=None, Ms=None, frequencies=None, solver=None,
@@ -232,20 +287,6 @@ def eiv(experiment, M, structure, *, filtering="period", delta_N=None, Ms=None, 
     array([ 0.8, -0.5])
     """
     t0 = time.perf_counter()
-    delta_N = check_delta_N(delta_N)
-    prob, info = eiv_problem(experiment, M, structure, filtering=filtering)
-    info.update({"problem": prob})
-    return _design(prob, experiment, structure, M, Ms=Ms, delta_N=delta_N, frequencies=frequencies, method=method,
-                   solver=solver, label="EIV periodic", t0=t0, info=info)
-
-
-def _design(prob, experiment, structure, M, *, Ms, delta_N, frequencies, method, solver, label, t0, info):
-    """Shared tail of the periodic estimators: the stability estimate (3.16) on the same data, the
-    (constrained) solve and the :class:`~ddmrc.results.TuningResult` with timings."""
-    con = stability_constraint(experiment, structure, delta_N=delta_N, Ms=M if Ms is None else Ms,
-                               frequencies=frequencies)
-    t1 = time.perf_counter()
-    out = solve_problem(prob, con if delta_N is not None else None, method=method, solver=solver)
-    t2 = time.perf_counter()
-    return tuning_result(out, con, structure, experiment.Ts, delta_N=delta_N, method=label,
-                         timings={"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0}, info=info)
+    check_delta_N(delta_N)
+    prob = eiv_problem(experiment, M, structure, filtering=filtering)
+    return design(prob, delta_N=delta_N, Ms=Ms, frequencies=frequencies, method=method, solver=solver, start=t0)

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .data import Experiment
-from .errors_in_variables import _check_inputs, _design, _line_filters
+from .design import DesignProblem, design
+from .errors_in_variables import check_periodic_open_loop, scheme_filters_at_lines
 from .exceptions import InputError, InputTypeError
 from .solve import LinearProblem
 from .stability import check_delta_N
@@ -192,12 +193,10 @@ def model_based_problem(experiment, M, structure, *, model=None):
 
     Returns
     -------
-    problem : LinearProblem
-        ``A = Phi_theta^T / sqrt(Np)`` and ``b = s / sqrt(Np)``.
-    model : FIRModel
-        The model used.
-    y_theta : ndarray, shape (Np,)
-        Its simulated output (5.38) for the averaged input period.
+    DesignProblem
+        ``least_squares`` has ``A = Phi_theta^T / sqrt(Np)`` and ``b = s / sqrt(Np)``; ``info`` holds
+        the ``model`` used and ``y_theta``, its simulated output (5.38) for the averaged input
+        period.  It unpacks as the tuple ``(problem, model, y_theta)`` of earlier versions.
 
     Raises
     ------
@@ -210,7 +209,7 @@ def model_based_problem(experiment, M, structure, *, model=None):
     -----
     The regression (5.44)-(5.45) on one period; its least-squares minimiser is (5.46).
     """
-    mn, md, onum, oden = _check_inputs(experiment, M, structure, "the model-based estimate (MB)")
+    mn, md, onum, oden = check_periodic_open_loop(experiment, M, structure, "the model-based estimate (MB)")
     if model is None:
         model = fir_model(experiment)
     elif not isinstance(model, FIRModel):
@@ -222,11 +221,13 @@ def model_based_problem(experiment, M, structure, *, model=None):
     Np = experiment.period
     rbar = experiment.averaged["r"]
     y_theta = model.simulate(rbar)                              # (5.38), one period
-    sM, P = _line_filters(structure, mn, md, onum, oden, Np)
+    sM, P = scheme_filters_at_lines(structure, mn, md, onum, oden, Np)
     s = np.real(np.fft.ifft(sM * np.fft.fft(rbar)))           # s = (1 - M) M r, periodic steady state
     phi = np.real(np.fft.ifft(P * np.fft.fft(y_theta), axis=1))  # (5.45): beta (1 - M)^2 y_theta, cyclic
     scale = 1.0 / np.sqrt(Np)
-    return LinearProblem(phi.T * scale, s * scale), model, y_theta
+    return DesignProblem(LinearProblem(phi.T * scale, s * scale), structure, experiment, Ms=M,
+                         method="model-based (FIR)", info={"model": model, "y_theta": y_theta},
+                         legacy=(model, y_theta))
 
 
 def model_based(experiment, M, structure, *, model=None, delta_N=None, Ms=None, frequencies=None, solver=None,
@@ -289,8 +290,6 @@ def model_based(experiment, M, structure, *, model=None, delta_N=None, Ms=None, 
     array([ 0.8, -0.5])
     """
     t0 = time.perf_counter()
-    delta_N = check_delta_N(delta_N)
-    prob, model, y_theta = model_based_problem(experiment, M, structure, model=model)
-    return _design(prob, experiment, structure, M, Ms=Ms, delta_N=delta_N, frequencies=frequencies, method=method,
-                   solver=solver, label="model-based (FIR)", t0=t0,
-                   info={"problem": prob, "model": model, "y_theta": y_theta})
+    check_delta_N(delta_N)
+    prob = model_based_problem(experiment, M, structure, model=model)
+    return design(prob, delta_N=delta_N, Ms=Ms, frequencies=frequencies, method=method, solver=solver, start=t0)

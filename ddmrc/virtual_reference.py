@@ -58,22 +58,24 @@ from numpy.polynomial import polynomial as _P
 from scipy.signal import lfilter
 
 from .data import Experiment
+from .design import DesignProblem, design
 from .exceptions import InputError, InputTypeError
-from .results import TuningResult, tuning_result
-from .solve import LinearProblem, solve_problem
-from .stability import check_delta_N, stability_constraint
+from .solve import LinearProblem
+from .stability import check_delta_N
 from .structures import Structure
 from .systems import (
-    polyval_q,
-    roots_q,
-    trim_q,
     as_tf,
     check_model,
     check_one_minus,
     is_stable,
+    lsim,
+    lsim_periodic,
     one_minus,
     polymul,
+    polyval_q,
     qcoeffs,
+    roots_q,
+    trim_q,
 )
 
 __all__ = ["vrft", "vrft_problem"]
@@ -361,11 +363,12 @@ def vrft_problem(experiment, M, structure, *, L=None, instrument_experiment=None
 
     Returns
     -------
-    problem : LinearProblem
-        ``||Phi^T rho - s||^2`` (least squares) or ``||(1/n) Z Phi^T rho - (1/n) Z s||^2`` (IV), ``n``
-        the number of samples used.
-    kind : str
-        ``"least squares"``, ``"IV (repeated experiment)"`` or ``"IV (model)"``.
+    DesignProblem
+        ``least_squares`` is ``||Phi^T rho - s||^2`` (least squares) or
+        ``||(1/n) Z Phi^T rho - (1/n) Z s||^2`` (IV), ``n`` the number of samples used;
+        ``info["kind"]`` is ``"least squares"``, ``"IV (repeated experiment)"`` or ``"IV (model)"``;
+        ``experiment`` holds all data (both records with instruments), for the stability estimate.
+        It unpacks as the tuple ``(problem, kind)`` of earlier versions.
 
     Raises
     ------
@@ -388,14 +391,19 @@ def vrft_problem(experiment, M, structure, *, L=None, instrument_experiment=None
     solved by least squares (2.23) or with the instruments of T §5.1.2, (5.4) with a second
     experiment (5.7) or with ``zeta = beta (1 - M)^2 G-hat r`` ("identification of the plant").
     """
-    parts, _, _ = _parts(experiment, M, structure, L=L, L_convention=L_convention,
-                         instrument_experiment=instrument_experiment, model=model, cyclic=cyclic, edges=edges,
-                         y0=y0, u0=u0)
-    return parts.problem(), parts.kind
+    parts, exp, e2 = _parts(experiment, M, structure, L=L, L_convention=L_convention,
+                            instrument_experiment=instrument_experiment, model=model, cyclic=cyclic, edges=edges,
+                            y0=y0, u0=u0)
+    both = _combined(exp, e2)
+    info = {"kind": parts.kind, "L": (parts.F.lnum.copy(), parts.F.lden.copy()), "L_convention": parts.F.convention,
+            "edges": edges, "regression": parts}
+    return DesignProblem(parts.problem(), structure, both, Ms=None if exp.closed_loop else M,
+                         method="VRFT " + parts.kind,
+                         l2=None if both.periodic else max(structure.n_params, min(both.N // 10, 100)),
+                         info=info, legacy=(parts.kind,))
 
 
 def _simulate(G, x, period):
-    from .systems import lsim, lsim_periodic
     if period is not None:
         return np.tile(lsim_periodic(G, x[:period]), x.size // period)
     return lsim(G, x)
@@ -543,36 +551,12 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
     of squares (T (2.23) and (5.4) are the same estimates written with means ``1/N``).
     """
     t0 = time.perf_counter()
-    delta_N = check_delta_N(delta_N)
-    parts, exp, e2 = _parts(experiment, M, structure, L=L, L_convention=L_convention,
-                            instrument_experiment=instrument_experiment, model=model, cyclic=cyclic, edges=edges,
-                            y0=y0, u0=u0)
-    prob = parts.problem()
-    both = _combined(exp, e2)
-    ms = Ms if Ms is not None else (None if exp.closed_loop else M)
-    if not both.periodic and l2 is None:
-        l2 = max(structure.n_params, min(both.N // 10, 100))
-    try:
-        con = stability_constraint(both, structure, delta_N=delta_N, Ms=ms, frequencies=frequencies, l2=l2)
-        con_error = None
-    except InputError as err:
-        if delta_N is not None or frequencies is not None:
-            raise
-        con, con_error = None, str(err)
-        warnings.warn(f"VRFT: the stability estimate delta_hat is not available for these data ({err}); the "
-                      "result has delta_hat=None.", UserWarning, stacklevel=2)
-    t1 = time.perf_counter()
-    out = solve_problem(prob, con if delta_N is not None else None, solver=solver, method=method)
-    t2 = time.perf_counter()
-    res = parts.s - parts.phi.T @ out.rho
-    info = {"problem": prob, "loss": float(res @ res / res.size), "n_samples": int(res.size),
-            "L": (parts.F.lnum.copy(), parts.F.lden.copy()), "L_convention": parts.F.convention, "edges": edges}
-    timings = {"reduce": t1 - t0, "solve": t2 - t1, "total": t2 - t0}
-    if con is None:
-        info.update({"constraint": None, "iterations": out.iterations, "working_set": out.working_set,
-                     "delta_hat_error": con_error})
-        return TuningResult(rho=out.rho, controller=structure.controller(out.rho, exp.Ts), status=out.status,
-                            criterion=out.criterion, solve_time=out.solve_time, structure=structure,
-                            method="VRFT " + parts.kind, timings=timings, info=info)
-    return tuning_result(out, con, structure, exp.Ts, delta_N=delta_N, method="VRFT " + parts.kind,
-                         timings=timings, info=info)
+    check_delta_N(delta_N)
+    prob = vrft_problem(experiment, M, structure, L=L, instrument_experiment=instrument_experiment, model=model,
+                        cyclic=cyclic, L_convention=L_convention, edges=edges, y0=y0, u0=u0)
+    res = design(prob, delta_N=delta_N, Ms=Ms, frequencies=frequencies, l2=l2, solver=solver, method=method,
+                 estimate="optional", start=t0)
+    parts = res.info.pop("regression")
+    r = parts.s - parts.phi.T @ res.rho
+    res.info.update({"loss": float(r @ r / r.size), "n_samples": int(r.size)})
+    return res
