@@ -661,3 +661,101 @@ def covariances(G, M, structure, *, sigma2=1.0, Hv=None, excitation=None, l1=25,
         "P_m": p_m(terms=t),
         "terms": t,
     }
+
+
+# ----------------------------------------------------------------------------------------------
+# the criterion J (2.6) as a least-squares problem, for a known plant
+# ----------------------------------------------------------------------------------------------
+
+def one_minus_squared(M):
+    """The filter ``(1 - M)^2`` of T (2.6) and (2.20) as q^-1 coefficients.
+
+    Parameters
+    ----------
+    M : control.TransferFunction
+        Reference model (discrete).
+
+    Returns
+    -------
+    num, den : ndarray
+        q^-1 coefficients of ``(1 - M)^2``: ``(den_M - num_M)^2`` over ``den_M^2``.
+
+    Notes
+    -----
+    ``beta (1 - M)^2 G`` is the regressor ``B_0`` of (2.20) whose spectrum gives ``R_0`` (5.6), and
+    ``(1 - M)^2`` is the filter of the noise in the equation error of CbT (2.44); pass the pair to
+    :meth:`ddmrc.structures.Structure.freqresp_times`, which cancels the structure's integrators against its
+    zeros at 1.
+
+    Examples
+    --------
+    >>> import ddmrc
+    >>> num, den = one_minus_squared(ddmrc.qtf([0, 0.5], [1, -0.5], 1))
+    >>> num.tolist(), den.tolist()
+    ([1.0, -2.0, 1.0], [1.0, -1.0, 0.25])
+    """
+    on, od = one_minus(*qcoeffs(M))
+    return np.convolve(on, on), np.convolve(od, od)
+
+
+def criterion_ls(G, M, structure, *, n_grid=1 << 16):
+    """The criterion ``J(rho)`` of (2.6) (``F = 1``) as a least-squares problem ``||A rho - b||^2``.
+
+    ``J(rho) = ||(1 - M)[M - K(rho)(1 - M) G]||_2^2 = 1/2pi int |(1 - M) M - rho^T beta (1 - M)^2 G|^2 dw``
+    is quadratic in ``rho``; on ``n_grid`` equally spaced frequencies ``w_k = 2 pi k / n_grid`` (DC included,
+    the rectangle rule of :func:`ddmrc.evaluation.criterion_J`) it is ``||A rho - b||^2`` with real and
+    imaginary parts stacked.
+
+    Parameters
+    ----------
+    G, M : control.TransferFunction
+        Plant and reference model (discrete, same sampling time).
+    structure : Structure
+        Controller parameterisation ``K(rho) = beta^T rho``.
+    n_grid : int
+        Number of frequencies (default ``2^16``).
+
+    Returns
+    -------
+    A : ndarray, shape (2 n_grid, n_params)
+        ``[Re B; Im B] / sqrt(n_grid)``, ``B = beta (1 - M)^2 G`` on the grid.
+    b : ndarray, shape (2 n_grid,)
+        ``[Re a; Im a] / sqrt(n_grid)``, ``a = (1 - M) M`` on the grid.
+
+    Raises
+    ------
+    InputError
+        If ``1 - M`` lacks the zeros at 1 that the structure's integrators need, or on a bad ``n_grid``.
+
+    Notes
+    -----
+    The minimiser is ``rho_0`` of (2.9) (as :func:`optimal_rho`, which uses the midpoint rule), and with
+    ``R`` the Cholesky factor of ``A^T A``, ``J(rho) = J(rho_0) + ||R (rho - rho_0)||^2``: the Hessian ``H = R^T R``
+    for which ``E J(rho-hat) ~ J(rho_0) + tr(H P)/N`` for an estimator of covariance ``P/N`` (T chapter 5).
+    Pass ``(A, b)`` to :class:`ddmrc.solve.LinearProblem` to solve it.
+
+    Examples
+    --------
+    >>> import numpy as np, ddmrc
+    >>> from ddmrc import structures, systems
+    >>> G = ddmrc.qtf([0, 0.3], [1, -0.7], 1)
+    >>> K = structures.integral(1)
+    >>> M, _ = systems.closed_loop(G, K.controller([0.8, -0.5]))
+    >>> A, b = criterion_ls(G, M, K, n_grid=1024)
+    >>> np.round(np.linalg.lstsq(A, b, rcond=None)[0], 8)
+    array([ 0.8, -0.5])
+    """
+    _check_structure(structure)
+    n = _check_n_grid(n_grid)
+    G = as_tf(G, name="G")
+    bg, ag = qcoeffs(G)
+    mn, md = check_model(M, G.dt, "M")
+    w = 2 * np.pi * np.arange(n) / n
+    Bw = structure.freqresp_times(w, *one_minus_squared(M), name="(1 - M)^2") * (polyval_q(bg, w) / polyval_q(ag, w))
+    Mw = polyval_q(mn, w) / polyval_q(md, w)
+    aw = (1 - Mw) * Mw
+    A = np.vstack([Bw.real.T, Bw.imag.T]) / np.sqrt(n)
+    return A, np.concatenate([aw.real, aw.imag]) / np.sqrt(n)
+
+
+__all__ += ["one_minus_squared", "criterion_ls"]
