@@ -1,6 +1,8 @@
 """Tests of ddmrc.iterative: Iterative Feedback Tuning (B = Bindi 2003), the iterative peer of T's one-shot methods."""
 
 import control
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from scipy.signal import lfilter
@@ -264,6 +266,10 @@ def test_hfs_reduces_J_on_its_example():
     assert fb.J[-1] < 0.05 * fb.J[0] and ff.J[-1] < ff.J[0]
     assert fb.rho[0] > 2000 and res.experiments == fb.experiments + ff.experiments == 27 + 12
     assert systems.is_stabilizing(G, res.K)
+    assert repr(res).startswith("HFSResult(39 experiments: feedback IFTResult(HFS feedback (J_fb): 13 iterations")
+    axes = res.plot()
+    assert [len(a.get_lines()) for a in axes] == [1, 1] and axes[0].get_ylabel() == "$J_{fb}$"
+    plt.close("all")
 
 
 # --- results and errors ------------------------------------------------------------------------------
@@ -304,3 +310,23 @@ def test_input_errors():
         I.ift(plant, "pid", [0.3, 0, 0], **ok)
     with pytest.raises(ddmrc.InputError, match="same"):
         I.ift2(plant, K, structures.integral(1), [0.3, 0, 0], **ok)
+
+
+def test_result_repr_and_thesis_style_plot():
+    plant = plants.LinearPlant(G2, noise_std=0.01)
+    res = I.ift(plant, structures.integral(2), [0.3, -0.1, 0.05], r=R_SQ, M=M1, iterations=3, seed=1)
+    text = repr(res)
+    assert text.startswith("IFTResult(IFT 1-DOF: 3 iterations, 7 experiments (2 per iteration)")
+    assert f"J {res.J[0]:.4g} -> {res.J[-1]:.4g}" in text and "status='completed'" in text and "\n" not in text
+    before = dict(plt.rcParams)
+    ax = res.plot()
+    assert plt.rcParams["font.family"] == before["font.family"]          # the style is applied to this figure only
+    lines = ax.get_lines()
+    assert len(lines) == 2                                                # measured and noise-free J
+    assert np.allclose(lines[0].get_ydata(), res.J) and np.allclose(lines[1].get_ydata(), res.J_nominal)
+    assert ax.get_yscale() == "log" and ax.get_xlabel() == "IFT iteration"
+    assert ax.xaxis.label.get_fontfamily() == ["serif"] and matplotlib.colors.same_color(lines[0].get_color(), "k")
+    assert ax.get_legend() is not None and ax.get_legend().get_frame_on() is False
+    ax2 = res.plot(x="experiments", nominal=False)
+    assert ax2.get_lines()[0].get_xdata().tolist() == [0, 2, 4, 6] and len(ax2.get_lines()) == 1
+    plt.close("all")

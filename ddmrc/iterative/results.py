@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import InputError
+from ..plotting import thesis_style
 
 __all__ = ["IFTResult", "IFTIteration", "HFSResult"]
 
@@ -122,8 +123,13 @@ class IFTResult:
 
     def __repr__(self):
         rho = np.array2string(np.asarray(self.rho), precision=4, threshold=8)
-        return (f"IFTResult({self.method}: {len(self.history) - 1} iterations, {self.experiments} experiments, "
-                f"J {self.history[0].J:.4g} -> {self.history[-1].J:.4g}, rho={rho}, status={self.status!r})")
+        per = self.settings.get("experiments_per_iteration")
+        cost = f"{self.experiments} experiments" + (f" ({per} per iteration)" if per else "")
+        extra = "".join(f", {n} {w}" for n, w in ((self.halvings, "step halvings"), (self.aborted, "aborted"))
+                        if n)
+        J = f"J {self.history[0].J:.4g} -> {self.history[-1].J:.4g}" if self.history else "no iterate"
+        return (f"IFTResult({self.method}: {len(self.history) - 1} iterations, {cost}{extra}, {J}, rho={rho}, "
+                f"status={self.status!r})")
 
     def plot(self, ax=None, x="iteration", nominal=True, label=None, **kw):
         """Plot ``J`` against the iteration (``x="iteration"``) or the experiments (``x="experiments"``).
@@ -133,7 +139,8 @@ class IFTResult:
         Parameters
         ----------
         ax : matplotlib.axes.Axes, optional
-            Where to draw; a new figure if None.
+            Where to draw; if None, a new figure in the book's thesis style
+            (:func:`ddmrc.plotting.thesis_style`, applied to this figure only).
         x : {"iteration", "experiments"}
             The horizontal axis.
         nominal : bool
@@ -148,12 +155,19 @@ class IFTResult:
         matplotlib.axes.Axes
             The axes.
         """
+        import matplotlib as mpl
         import matplotlib.pyplot as plt
 
-        if ax is None:
-            _, ax = plt.subplots(figsize=(6, 3.2))
         if x not in ("iteration", "experiments"):
             raise InputError(f"`x` must be 'iteration' or 'experiments', got {x!r}.")
+        if ax is not None:
+            return self._draw(ax, x, nominal, label, kw)
+        with mpl.rc_context():
+            thesis_style()
+            _, ax = plt.subplots(figsize=(6, 3.2))
+            return self._draw(ax, x, nominal, label, kw)
+
+    def _draw(self, ax, x, nominal, label, kw):
         xs = (np.arange(len(self.history)) if x == "iteration" else self.experiments_per_iterate)
         style = "o-" if len(xs) <= 60 else "-"
         line, = ax.semilogy(xs, self.J, style, ms=2.5, label=label or "measured $J$", **kw)
@@ -171,7 +185,7 @@ class IFTResult:
         Parameters
         ----------
         ax : matplotlib.axes.Axes, optional
-            Where to draw; a new figure if None.
+            Where to draw; a new figure in the thesis style if None.
         names : sequence of str, optional
             Legend labels of the parameters (default ``rho_1, rho_2, ...``).
 
@@ -180,10 +194,14 @@ class IFTResult:
         matplotlib.axes.Axes
             The axes.
         """
+        import matplotlib as mpl
         import matplotlib.pyplot as plt
 
         if ax is None:
-            _, ax = plt.subplots(figsize=(6, 3.2))
+            with mpl.rc_context():
+                thesis_style()
+                _, ax = plt.subplots(figsize=(6, 3.2))
+                return self.plot_parameters(ax, names)
         R = self.rhos
         for j in range(R.shape[1]):
             ax.plot(R[:, j], label=(names[j] if names else rf"$\rho_{{{j + 1}}}$"))
@@ -219,23 +237,31 @@ class HFSResult:
     F: object
     experiments: int
 
+    def __repr__(self):
+        return (f"HFSResult({self.experiments} experiments: feedback {self.feedback!r}; "
+                f"feedforward {self.feedforward!r})")
+
     def plot(self, axes=None):
         """``J_fb`` and ``J_ff`` against the iteration (B Fig. 4.20, 4.23).
 
         Parameters
         ----------
         axes : sequence of two matplotlib.axes.Axes, optional
-            Where to draw; a new figure if None.
+            Where to draw; a new figure in the thesis style if None.
 
         Returns
         -------
         sequence of matplotlib.axes.Axes
             The two axes.
         """
+        import matplotlib as mpl
         import matplotlib.pyplot as plt
 
         if axes is None:
-            _, axes = plt.subplots(1, 2, figsize=(7, 2.8))
+            with mpl.rc_context():
+                thesis_style()
+                _, axes = plt.subplots(1, 2, figsize=(7, 2.8))
+                return self.plot(axes)
         self.feedback.plot(axes[0], label="$J_{fb}$")
         self.feedforward.plot(axes[1], label="$J_{ff}$")
         axes[0].set_ylabel("$J_{fb}$")
