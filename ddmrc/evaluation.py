@@ -10,10 +10,11 @@ with exact cancellation of the factors ``1 - q^-1`` (integrators against zeros a
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
+from .exceptions import InputError
+from .signals import frf_periodic
 from .systems import (
-    polyval_q,
-    roots_q,
     as_tf,
     closed_loop,
     freqresp,
@@ -21,11 +22,14 @@ from .systems import (
     one_minus,
     polyadd,
     polymul,
+    polyval_q,
     qcoeffs,
     remove_unit_roots,
+    roots_q,
 )
 
-__all__ = ["Evaluation", "evaluate", "criterion_J", "criterion_Jmr", "delta", "achieved", "measured_T", "jmr_hat"]
+__all__ = ["Evaluation", "evaluate", "cancel_common_factors", "criterion_J", "criterion_Jmr", "delta", "achieved",
+           "measured_T", "jmr_hat"]
 
 
 def _split_delay(p):
@@ -42,8 +46,8 @@ def _from_roots(lead, roots):
     return lead * np.real(np.poly(roots)) if len(roots) else np.array([float(lead)])
 
 
-def _unit_multiplicity(p, tol=1e-10):
-    """Number of factors ``1 - q^-1`` of ``p``, with a test strict enough for clustered roots.
+def _exact_unit_factors(p, tol=1e-10):
+    """Number of exact factors ``1 - q^-1`` of ``p``, with a test strict enough for clustered roots.
 
     :func:`ddmrc.systems.unit_root_multiplicity` accepts ``|p(1)| <= 1e-9 max|p| len(p)``; a product of
     closed-loop polynomials with several poles near 1 (a slow closed loop around a double integrator)
@@ -75,17 +79,37 @@ def _divide(p, f, tol=1e-10):
     return quo
 
 
-def _cancel(num, den, tol=1e-7, unit=True):
-    """Cancel common factors of ``num/den``: exactly at q = 1, then numerically matching roots.
+def cancel_common_factors(num, den, tol=1e-7, unit=True):
+    """Cancel the common factors of ``num/den``: exactly at q = 1, then numerically matching roots.
 
+    Parameters
+    ----------
+    num, den : array_like
+        Numerator and denominator in powers of q^-1.
+    tol : float, optional
+        Roots of ``num`` and ``den`` closer than ``tol`` (relative) are taken as common.
+    unit : bool, optional
+        First cancel the common factors ``1 - q^-1`` exactly, counted with a remainder test relative
+        to ``sum |p|`` (stricter than :func:`ddmrc.systems.unit_root_multiplicity`, so that a cluster
+        of roots near 1 is not taken for a root at 1).
+
+    Returns
+    -------
+    num, den : ndarray
+        The polynomials with the common factor (real: complex roots in conjugate pairs) and a common
+        delay divided out; unchanged when nothing is common or the division is not exact.
+
+    Notes
+    -----
     Products such as ``(1 - Ms) G`` with an unstable plant contain the unstable poles of ``G`` in
     both polynomials (T §3.3: ``(1 - Ms) G`` is stable); without the cancellation the product would
-    look unstable.  Roots closer than ``tol`` (relative) are taken as common.  The common factor is
-    divided out of both polynomials; the polynomials are not rebuilt from their computed roots, which
-    for clustered roots (poles near 1, resonances) are far less accurate than the coefficients.
+    look unstable.  The common factor is divided out of both polynomials; the polynomials are not
+    rebuilt from their computed roots, which for clustered roots (poles near 1, resonances) are far
+    less accurate than the coefficients.  Not the validation's removal of a known number of
+    integrators: this finds what is common.
     """
     if unit:
-        m = min(_unit_multiplicity(num), _unit_multiplicity(den))
+        m = min(_exact_unit_factors(num), _exact_unit_factors(den))
         num, den = remove_unit_roots(num, m), remove_unit_roots(den, m)
     dn, pn = _split_delay(num)
     dd, pd = _split_delay(den)
@@ -132,7 +156,7 @@ def _cancel(num, den, tol=1e-7, unit=True):
 
 def _strip_unit(p):
     """``p = (1 - q^-1)^m p'``: returns ``(p', m)``."""
-    m = _unit_multiplicity(p)
+    m = _exact_unit_factors(p)
     return remove_unit_roots(p, m), m
 
 
@@ -153,7 +177,7 @@ def _mul(*rats):
         e += mn - md
         ns.append(num)
         ds.append(den)
-    n, d = _cancel(polymul(*ns), polymul(*ds), unit=False)
+    n, d = cancel_common_factors(polymul(*ns), polymul(*ds), unit=False)
     return (_times_unit(n, e), d) if e >= 0 else (n, _times_unit(d, -e))
 
 
@@ -173,8 +197,8 @@ def _sub(a, b):
     else:
         fa, fb, d = b1, a1, polymul(a1, b1)
     n = polyadd(polymul(a[0], _times_unit(fa, k - kb)), -polymul(b[0], _times_unit(fb, k - ka)))
-    n, d = _cancel(n, d, unit=False)
-    m = min(_unit_multiplicity(n), k)
+    n, d = cancel_common_factors(n, d, unit=False)
+    m = min(_exact_unit_factors(n), k)
     return remove_unit_roots(n, m), _times_unit(d, k - m)
 
 
@@ -224,8 +248,6 @@ def _h2_fn(fun, n=1 << 16):
 
 def _hinf_fn(fun, n=1 << 14):
     """H-infinity norm and peak frequency of a stable system given by its frequency-response function."""
-    from scipy.optimize import minimize_scalar
-
     w = np.linspace(0, np.pi, n)
     mag = np.abs(fun(w))
     i = int(np.argmax(mag))
@@ -507,9 +529,6 @@ def measured_T(experiment, lines=None):
     -----
     The measured FRF of the complementary sensitivity in T Fig. 2.11, 2.13 and 2.16.
     """
-    from .exceptions import InputError
-    from .signals import frf_periodic
-
     if not getattr(experiment, "closed_loop", False) or not experiment.periodic:
         raise InputError("`experiment` must be periodic closed-loop data (declare `period`, give `u1`): the "
                          "measured T is -U1/R.")
