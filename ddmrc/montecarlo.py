@@ -17,7 +17,7 @@ from joblib import Memory, Parallel, delayed, parallel_config
 
 from .exceptions import InputError, InputTypeError
 
-__all__ = ["run", "child_seed", "memory", "cache_dir", "binomial_interval"]
+__all__ = ["run", "rng", "child_seed", "memory", "cache_dir", "binomial_interval"]
 
 
 def _check_seed(seed, name="seed"):
@@ -32,6 +32,36 @@ def _check_seed(seed, name="seed"):
             raise err(f"`{name}` must be a non-negative integer (the root of numpy's SeedSequence, fixed before "
                       f"looking at any result), got {type(seed).__name__} {seed!r}. Use e.g. {name}=0, or "
                       f"{name}=abs(int(x)) for a value derived from something else.")
+
+
+def rng(seed=None):
+    """A random generator from a seed: the one seeding rule of ddmrc's plants and experiments.
+
+    Parameters
+    ----------
+    seed : int, numpy.random.SeedSequence, numpy.random.Generator or None
+        A generator is returned as it is (its stream continues); anything else seeds
+        ``numpy.random.default_rng`` (None: fresh entropy).
+
+    Returns
+    -------
+    numpy.random.Generator
+        The generator.
+
+    Notes
+    -----
+    Not in T: reproducible noise for the experiments of T Fig 2.1 and 2.2; a child of
+    :func:`child_seed` gives run ``i`` of a Monte Carlo study its own stream.
+
+    Examples
+    --------
+    >>> g = rng(0)
+    >>> rng(g) is g
+    True
+    """
+    if isinstance(seed, np.random.Generator):
+        return seed
+    return np.random.default_rng(seed)
 
 
 def child_seed(seed, i, n_runs=None):

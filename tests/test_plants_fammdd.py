@@ -163,7 +163,7 @@ def test_linkage_inertia_matches_pybullet_mass_matrix():
     h = 1e-6
     # Jacobian of the joint coordinates wrt (beta1, beta2) with frame, rotors and hubs fixed
     def joints(b1, b2):
-        _, _, _, p1, p2 = F._five_bar(P, b1, b2)
+        _, _, _, p1, p2 = F.five_bar(P, b1, b2)
         return np.array([0, b1, 0, p1 - b1, b2, 0, p2 - b2])
     Jac = np.column_stack([(joints(lt + h, -lt) - joints(lt - h, -lt)) / (2 * h),
                            (joints(lt, -lt + h) - joints(lt, -lt - h)) / (2 * h)])
@@ -179,7 +179,7 @@ def test_laguerre_30_realization_and_stability_helpers():
     K = S.realization(rho)
     assert np.allclose(F.frequency_response(K, w), rho @ S.freqresp(w), rtol=1e-9, atol=1e-9)
     x = np.random.default_rng(1).standard_normal(300)
-    y = np.array([F._Controller(F._controller_spec(K, 1e-3)).step(v) for v in [0.0]])   # constructs
+    y = np.array([plants.linear.step_filter(K).step(v) for v in [0.0]])   # constructs
     assert y.shape == (1,)
     assert np.allclose(np.asarray(rho @ S.filter(x)), _simulate_ss(K, x), atol=1e-9)
     assert F.stabilises_linearization(F.initial_controller())
@@ -187,7 +187,7 @@ def test_laguerre_30_realization_and_stability_helpers():
 
 
 def _simulate_ss(K, x):
-    c = F._Controller(F._controller_spec(K, 1e-3))
+    c = plants.linear.step_filter(K)
     return np.array([c.step(v) for v in x])
 
 

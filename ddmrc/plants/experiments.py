@@ -14,9 +14,11 @@ import numpy as np
 
 from ..data import Experiment
 from ..exceptions import InputError
+from ..montecarlo import rng as _rng
 from ..signals import snr_noise_std
-from ..systems import roots_q, as_tf, lsim, lsim_periodic, polyadd, polymul, qcoeffs, qtf
-from .linear import LinearPlant, LTIFilter, _rng
+from ..systems import as_tf, lsim, lsim_periodic, polyadd, polymul, qcoeffs, qtf, roots_q
+from .linear import LinearPlant, LTIFilter
+from .simulate import closed_loop, open_loop
 
 __all__ = ["open_loop_experiment", "closed_loop_experiment"]
 
@@ -117,21 +119,13 @@ def open_loop_experiment(plant, r, *, period=None, noise_std=None, snr=None, see
     else:
         nw = (warmup_periods * period) if period is not None else 0
         rr = np.concatenate([np.tile(r[:period], warmup_periods), r]) if nw else r
-        y_all = _run_open(plant, rr, rng)
+        y_all = open_loop(plant, rr, seed=rng)
         y0 = y_all[nw:]
         s = _noise_std(plant, y0, noise_std, snr)
         v = s * rng.standard_normal(r.size) if s else np.zeros(r.size)
         y = y0 + v
     info = {"y0": y0, "v": v, "noise_std": s, "snr": (np.var(y0) / np.var(v)) if np.var(v) > 0 else np.inf}
     return Experiment(r, y, Ts=plant.Ts, period=period, info=info)
-
-
-def _run_open(plant, u, rng):
-    y = np.empty(u.size)
-    y[0] = plant.reset(rng)
-    for t in range(u.size - 1):
-        y[t + 1] = plant.step(u[t])
-    return y
 
 
 def closed_loop_experiment(plant, controller, r, reference=None, *, period=None, noise_std=None, snr=None,
@@ -231,14 +225,5 @@ def closed_loop_experiment(plant, controller, r, reference=None, *, period=None,
 
 
 def _run_closed(plant, K, r, ref, v, rng):
-    f = LTIFilter.from_tf(K)
-    n = r.size
-    y = np.empty(n)
-    u1 = np.empty(n)
-    ym = plant.reset(rng) + v[0]
-    for t in range(n):
-        y[t] = ym
-        u1[t] = f.step(ref[t] - ym)
-        if t + 1 < n:
-            ym = plant.step(u1[t] + r[t]) + v[t + 1]
-    return y, u1
+    run = closed_loop(plant, LTIFilter.from_tf(K), r, ref, noise=v, seed=rng)
+    return run.y, run.u

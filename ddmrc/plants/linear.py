@@ -1,18 +1,14 @@
-"""Linear plants given by a discrete transfer function, and a one-sample-at-a-time LTI filter."""
+"""Linear plants given by a discrete transfer function, and LTI filters stepped one sample at a time."""
 
+import control
 import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import InputError
+from ..montecarlo import rng as _rng
 from ..systems import as_tf, check_noise_model, qcoeffs
 
-__all__ = ["LinearPlant", "LTIFilter"]
-
-
-def _rng(seed):
-    if isinstance(seed, np.random.Generator):
-        return seed
-    return np.random.default_rng(seed)
+__all__ = ["LinearPlant", "LTIFilter", "StateSpaceFilter", "step_filter"]
 
 
 class LTIFilter:
@@ -88,6 +84,86 @@ class LTIFilter:
             z[:-1] = z[1:] + b[1:-1] * x - a[1:-1] * y
             z[-1] = b[-1] * x - a[-1] * y
         return float(y)
+
+
+class StateSpaceFilter:
+    """A discrete SISO state-space system ``(A, B, C, D)`` stepped one sample at a time.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        The realisation: ``x(t+1) = A x(t) + B e(t)``, ``u(t) = C x(t) + D e(t)``.
+
+    Notes
+    -----
+    Not in T: runs controllers whose transfer function is numerically unusable (the Laguerre
+    controller of order 30 of T §2.5, Fig. 2.10) in the closed loop of T Fig. 2.2.
+
+    Examples
+    --------
+    >>> f = StateSpaceFilter([[1.0]], [[1.0]], [[1.0]], [[0.0]])   # delayed integrator
+    >>> [f.step(1.0) for _ in range(3)]
+    [0.0, 1.0, 2.0]
+    """
+
+    def __init__(self, A, B, C, D):
+        A, B, C, D = (np.asarray(x, dtype=float) for x in (A, B, C, D))
+        self.A, self.B, self.C, self.D = A, B[:, 0], C[0], float(D.ravel()[0])
+        self.x = np.zeros(A.shape[0])
+
+    def reset(self):
+        """Zero the state.
+
+        Returns
+        -------
+        None
+            The state is zero.
+        """
+        self.x = np.zeros(self.A.shape[0])
+
+    def step(self, e):
+        """Output for the input sample ``e``.
+
+        Parameters
+        ----------
+        e : float
+            Input sample.
+
+        Returns
+        -------
+        float
+            Output sample (the state is advanced).
+        """
+        u = float(self.C @ self.x) + self.D * e
+        self.x = self.A @ self.x + self.B * e
+        return u
+
+
+def step_filter(system, Ts=None):
+    """A filter stepped one sample at a time for ``system``, at zero state.
+
+    Parameters
+    ----------
+    system : control.TransferFunction, control.StateSpace, LTIFilter or StateSpaceFilter
+        A discrete SISO system; a filter (anything with ``step``) is returned as it is.
+    Ts : float, optional
+        Sampling time the system must have (checked for transfer functions).
+
+    Returns
+    -------
+    LTIFilter or StateSpaceFilter
+        Direct form II transposed for a transfer function, the realisation for a state-space system.
+
+    Notes
+    -----
+    Not in T: the implementation of ``K(rho)`` in the closed loop of T Fig. 2.2 on plants simulated
+    sample by sample.
+    """
+    if hasattr(system, "step") and not isinstance(system, control.InputOutputSystem):
+        return system
+    if isinstance(system, control.StateSpace):
+        return StateSpaceFilter(system.A, system.B, system.C, system.D)
+    return LTIFilter.from_tf(system if Ts is None else as_tf(system, Ts, "controller"))
 
 
 class LinearPlant:

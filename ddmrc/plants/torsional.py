@@ -89,14 +89,14 @@ True
 """
 
 import math
-import os
-import sys
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
+from scipy.signal import cont2discrete, ss2tf
 
 from ..exceptions import InputError
+from ..systems import qtf
+from .pybullet_base import PyBulletPlant
 
 __all__ = ["TorsionalParameters", "TorsionalPlant"]
 
@@ -247,52 +247,13 @@ class TorsionalParameters:
         return np.abs(cx[o]), -cx[o].real / np.abs(cx[o]), real
 
 
-@contextmanager
-def _quiet(*fds):
-    """Silence the file descriptors ``fds`` (PyBullet prints a banner on import and on connect from C)."""
-    saved = []
-    try:
-        for s in (sys.stdout, sys.stderr):
-            try:
-                s.flush()
-            except (AttributeError, ValueError):
-                pass
-        null = os.open(os.devnull, os.O_WRONLY)
-        for fd in fds:
-            saved.append((fd, os.dup(fd)))
-            os.dup2(null, fd)
-        os.close(null)
-    except OSError:                 # no real file descriptors (an embedded interpreter): print as it is
-        pass
-    try:
-        yield
-    finally:
-        for fd, old in saved:
-            os.dup2(old, fd)
-            os.close(old)
-
-
-def _pybullet():
-    """The pybullet module, imported without its build-time banner."""
-    if "pybullet" not in sys.modules:
-        with _quiet(1, 2):
-            import pybullet  # noqa: F401
-    return sys.modules["pybullet"]
-
-
-def _rng(seed):
-    if isinstance(seed, np.random.Generator):
-        return seed
-    return np.random.default_rng(seed)
-
-
 # geometry of the picture (m); the dynamics use only the inertias above
 _Z = (0.12, 0.36, 0.60)          # heights of the discs
 _DISC_R, _DISC_T = 0.115, 0.012
 _W_H = 0.03                      # height of a weight
 
 
-class TorsionalPlant:
+class TorsionalPlant(PyBulletPlant):
     """PyBullet model of the ECP Model 205 torsional setup (T §3.6.3, Fig 3.4).
 
     Parameters
@@ -351,27 +312,10 @@ class TorsionalPlant:
     def __setstate__(self, state):
         self.__init__(TorsionalParameters(**state["params"]), Ts=state["Ts"], substeps=state["substeps"])
 
-    def close(self):
-        """Disconnect the PyBullet client."""
-        if getattr(self, "_client", None) is not None:
-            try:
-                self._client.disconnect()
-            except Exception:        # noqa: BLE001 - already gone
-                pass
-            self._client = None
-
-    def __del__(self):
-        self.close()
-
     # --- the world ---------------------------------------------------------------------------
     def _build(self):
-        pb = _pybullet()
-        from pybullet_utils.bullet_client import BulletClient
-
-        if self._client is None:
-            with _quiet(1, 2):
-                self._client = BulletClient(connection_mode=pb.DIRECT)
-        c = self._client
+        c = self._connect()
+        pb = c.pb
         c.resetSimulation()
         c.setGravity(0, 0, -9.81)
         c.setTimeStep(self.Ts / self.substeps)
@@ -448,11 +392,11 @@ class TorsionalPlant:
         float
             The first measurement ``y(0)`` (deg).
         """
-        self._build()
-        self._rng = _rng(seed)
+        return super().reset(seed)
+
+    def _start(self):
         self._theta = [0.0, 0.0, 0.0]
         self._omega = [0.0, 0.0, 0.0]
-        self.n_saturated = 0
         return self._measure()
 
     def _measure(self):
@@ -475,12 +419,16 @@ class TorsionalPlant:
         -------
         float
             The quantised angle of the top disc (deg).
-        """
-        pb = _pybullet()
 
-        u = float(u)
-        if not math.isfinite(u):
-            raise InputError(f"the input `u` must be finite, got {u!r}.")
+        Raises
+        ------
+        InputError
+            If ``u`` is not finite.
+        """
+        return super().step(u)
+
+    def _advance(self, u):
+        pb = self._client.pb
         P = self.params
         if abs(u) > P.u_max:
             self.n_saturated += 1
@@ -488,7 +436,7 @@ class TorsionalPlant:
         tau_u = P.torque_constant * (u + P.u_offset)
         if P.torque_noise_std:
             tau_u += P.torque_noise_std * float(self._rng.standard_normal())
-        cid, body, J = self._client._client, self._body, self._joints
+        cid, body, J = self._cid, self._body, self._joints
         get, motor, advance = pb.getJointStates, pb.setJointMotorControlArray, pb.stepSimulation
         VEL, TORQUE = pb.VELOCITY_CONTROL, pb.TORQUE_CONTROL
         k1, k2 = P.stiffness
@@ -556,10 +504,6 @@ class TorsionalPlant:
         control.TransferFunction
             Degrees per volt, in powers of ``q^-1`` (use :func:`ddmrc.systems.qcoeffs`).
         """
-        from scipy.signal import cont2discrete, ss2tf
-
-        from ..systems import qtf
-
         Ts = self.Ts if Ts is None else float(Ts)
         A, B, C = self.params.state_space()
         Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, np.zeros((1, 1))), Ts, "zoh")
@@ -588,14 +532,9 @@ class TorsionalPlant:
         ndarray of uint8, shape (height, width, 3)
             RGB image (the analogue of T Fig. 3.4).
         """
-        pb = _pybullet()
-
         c = self._client
         view = c.computeViewMatrixFromYawPitchRoll(cameraTargetPosition=list(target), distance=distance, yaw=yaw,
                                                    pitch=pitch, roll=0, upAxisIndex=2)
         proj = c.computeProjectionMatrixFOV(fov=40, aspect=width / height, nearVal=0.05, farVal=5.0)
-        img = c.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER, shadow=1,
-                               lightDirection=[1.0, -1.5, 2.5])
-        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))
-        return rgba[:, :, :3].copy()
+        return self._camera_image(width, height, view, proj, (1.0, -1.5, 2.5))
 
