@@ -13,6 +13,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .exceptions import InputError
+from .plotting import mag_db, new_axes, thesis_context
 from .signals import frf_periodic
 from .systems import (
     as_tf,
@@ -461,7 +462,41 @@ class Evaluation:
 
     def __repr__(self):
         return (f"Evaluation(stable={self.stable}, J={self.J:.4g}, J_mr={self.J_mr:.4g}, "
-                f"delta={self.delta:.4g})")
+                f"delta={self.delta:.4g} at w={self.delta_w:.4g} rad/sample)")
+
+    def plot(self, ax=None, Ts=1.0, M=None):
+        """Magnitude of the achieved ``T`` and ``S`` (and of ``M``) against frequency.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw; a new figure if None.
+        Ts : float, optional
+            Sampling time: the frequency axis is ``w / Ts`` in rad/s (rad/sample for ``Ts = 1``).
+        M : control.TransferFunction, optional
+            The reference model, drawn dashed for comparison.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes.
+
+        Notes
+        -----
+        The comparison of T Fig. 3.2 and Fig. 3.3: the achieved closed loop ``T`` against ``M``.
+        """
+        with thesis_context():
+            ax = new_axes(ax)
+            wp = self.w / Ts
+            ax.semilogx(wp, mag_db(self.T), color="k", label="$T$")
+            ax.semilogx(wp, mag_db(self.S), color="0.45", label="$S$")
+            if M is not None:
+                ax.semilogx(wp, mag_db(freqresp(as_tf(M, None, "M"), self.w)), "k--", lw=0.9, label="$M$")
+            ax.set_xlabel("frequency [rad/s]" if Ts != 1.0 else "frequency [rad/sample]")
+            ax.set_ylabel("magnitude [dB]")
+            ax.set_title(f"{'stable' if self.stable else 'unstable'}, $\\delta$ = {self.delta:.3g}")
+            ax.legend()
+        return ax
 
 
 def evaluate(G, M, K, *, Ms=None, F=None, w=None):

@@ -26,6 +26,7 @@ from .data import Experiment
 from .design import DesignProblem, design
 from .errors_in_variables import check_periodic_open_loop, scheme_filters_at_lines
 from .exceptions import InputError, InputTypeError
+from .plotting import mag_db, new_axes, thesis_context
 from .solve import LinearProblem
 from .stability import check_delta_N
 from .systems import qtf
@@ -84,6 +85,40 @@ class FIRModel:
         """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         return np.exp(-1j * np.outer(w, np.arange(self.Np))) @ self.theta
+
+    def __repr__(self):
+        k = int(np.argmax(np.abs(self.theta)))
+        return (f"FIRModel(full-order FIR, Np={self.Np} coefficients from {self.n_periods} periods, Ts={self.Ts:g}, "
+                f"largest |theta_{k}| = {abs(self.theta[k]):.4g})")
+
+    def plot(self, ax=None):
+        """Magnitude of ``G-hat`` at the DFT lines and its FIR coefficients (two axes).
+
+        Parameters
+        ----------
+        ax : sequence of two matplotlib.axes.Axes, optional
+            Where to draw; a new figure with two axes if None.
+
+        Returns
+        -------
+        ndarray of matplotlib.axes.Axes
+            The two axes: ``|G-hat(e^{j w_k})|`` in dB against ``w_k / Ts`` (lines up to Nyquist),
+            and ``theta_t`` against ``t``.
+
+        Notes
+        -----
+        The model (5.35) of T §5.3.2: its values at the lines are ``Y-bar_k / R_k``.
+        """
+        k = np.arange(1, self.Np // 2 + 1)
+        with thesis_context():
+            axes = new_axes(ax, ncols=2, figsize=(8, 3.2))
+            axes[0].semilogx(2 * np.pi * k / self.Np / self.Ts, mag_db(self.lines[k]), "k.-", ms=3, lw=0.8)
+            axes[0].set_xlabel("frequency [rad/s]")
+            axes[0].set_ylabel(r"$|\hat G|$ [dB]")
+            axes[1].plot(np.arange(self.Np), self.theta, "k.-", ms=3, lw=0.8)
+            axes[1].set_xlabel("t [samples]")
+            axes[1].set_ylabel(r"$\hat\theta_t$")
+        return axes
 
     def simulate(self, r_period):
         """Periodic output ``y_theta(t) = psi_theta(t)^T theta-hat`` (5.38) for one period of the input.

@@ -1,10 +1,13 @@
 """Figure styling in one place: thesis-like, black and grey lines, serif text, log frequency axes."""
 
+from contextlib import contextmanager
+
 import numpy as np
+from cycler import cycler
 
 from .systems import freqresp
 
-__all__ = ["thesis_style", "bode_magnitude", "mag_db"]
+__all__ = ["thesis_style", "thesis_context", "new_axes", "bode_magnitude", "mag_db"]
 
 _STYLE = {
     "figure.figsize": (6.0, 3.6),
@@ -14,7 +17,7 @@ _STYLE = {
     "axes.grid": True,
     "grid.color": "0.85",
     "grid.linewidth": 0.6,
-    "axes.prop_cycle": __import__("cycler").cycler(color=["k", "0.45", "0.7"]),
+    "axes.prop_cycle": cycler(color=["k", "0.45", "0.7"]),
     "lines.linewidth": 1.2,
     "legend.frameon": False,
     "savefig.bbox": "tight",
@@ -34,6 +37,54 @@ def thesis_style():
     """
     import matplotlib as mpl
     mpl.rcParams.update(_STYLE)
+
+
+@contextmanager
+def thesis_context():
+    """The book's matplotlib style for the figures drawn inside a ``with`` block only.
+
+    Yields
+    ------
+    None
+        Inside the block :data:`matplotlib.rcParams` carry the style of :func:`thesis_style`; they
+        are restored on leaving it.
+
+    Notes
+    -----
+    Not in T: what every result's ``.plot()`` uses, so that a plot looks like T's figures (e.g.
+    Fig. 3.2) without changing the caller's settings.
+    """
+    import matplotlib as mpl
+    with mpl.rc_context(_STYLE):
+        yield
+
+
+def new_axes(ax=None, *, nrows=1, ncols=1, figsize=None):
+    """The axes a ``.plot()`` draws on: ``ax`` if given, else a new figure's.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes or array of Axes, optional
+        Axes given by the caller (returned as they are).
+    nrows, ncols : int, optional
+        Grid of a new figure.
+    figsize : tuple of float, optional
+        Size of a new figure in inches (default: the style's).
+
+    Returns
+    -------
+    matplotlib.axes.Axes or ndarray of Axes
+        ``ax``, or the axes of a new figure (an array when ``nrows * ncols > 1``).
+
+    Notes
+    -----
+    Not in T: plotting plumbing of the result objects.
+    """
+    if ax is not None:
+        return ax
+    import matplotlib.pyplot as plt
+    _, ax = plt.subplots(nrows, ncols, figsize=figsize)
+    return ax
 
 
 def mag_db(h):

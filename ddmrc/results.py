@@ -1,8 +1,17 @@
-"""Result objects returned by the tuning methods."""
+"""Result objects returned by the tuning methods.
+
+Every result a user gets from ddmrc draws itself with ``.plot()`` (in the book's style,
+:func:`ddmrc.plotting.thesis_context`) and prints as a short summary: :class:`TuningResult` here (CbT,
+VRFT, EIV, model-based, PEM and the inverse controller), :class:`ddmrc.evaluation.Evaluation`,
+:class:`ddmrc.identification.BJResult` and :class:`ddmrc.modelbased.FIRModel` beside their
+estimators.
+"""
 
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .plotting import new_axes, thesis_context
 
 __all__ = ["TuningResult", "tuning_result"]
 
@@ -102,24 +111,22 @@ class TuningResult:
         -----
         Draws the constraint of (3.10) or (3.16) at the solution; active frequencies are circled.
         """
-        import matplotlib.pyplot as plt
-
-        if ax is None:
-            _, ax = plt.subplots(figsize=(6, 3.2))
-        if self.frequencies is None:
-            ax.text(0.5, 0.5, "no constraint data", ha="center", transform=ax.transAxes)
-            return ax
-        Ts = Ts if Ts is not None else (getattr(self.controller, "dt", 1.0) or 1.0)
-        w = self.frequencies / Ts
-        ax.semilogx(w, np.abs(self.Delta_hat), "k.-", ms=3, lw=0.8, label=r"$|\hat\Delta(e^{j\omega})|$")
-        if self.delta_N is not None:
-            ax.axhline(self.delta_N, color="0.5", ls="--", label=r"$\delta_N$")
-            if self.active is not None and self.active.any():
-                ax.plot(w[self.active], np.abs(self.Delta_hat)[self.active], "o", mfc="none", color="C3",
-                        label="active")
-        ax.set_xlabel("frequency [rad/s]")
-        ax.set_ylabel("magnitude")
-        ax.legend(frameon=False)
+        with thesis_context():
+            ax = new_axes(ax, figsize=(6, 3.2))
+            if self.frequencies is None:
+                ax.text(0.5, 0.5, "no constraint data", ha="center", transform=ax.transAxes)
+                return ax
+            Ts = Ts if Ts is not None else (getattr(self.controller, "dt", 1.0) or 1.0)
+            w = self.frequencies / Ts
+            ax.semilogx(w, np.abs(self.Delta_hat), "k.-", ms=3, lw=0.8, label=r"$|\hat\Delta(e^{j\omega})|$")
+            if self.delta_N is not None:
+                ax.axhline(self.delta_N, color="0.5", ls="--", label=r"$\delta_N$")
+                if self.active is not None and self.active.any():
+                    ax.plot(w[self.active], np.abs(self.Delta_hat)[self.active], "o", mfc="none", ms=7, color="k",
+                            label="active")
+            ax.set_xlabel("frequency [rad/s]")
+            ax.set_ylabel("magnitude")
+            ax.legend(frameon=False)
         return ax
 
 

@@ -11,7 +11,8 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import InputError, InputTypeError
-from ..systems import qtf
+from ..plotting import mag_db, new_axes, thesis_context
+from ..systems import polyval_q, qtf
 from .engine import (
     check_length,
     check_order,
@@ -157,6 +158,39 @@ class BJResult:
             return np.array2string(np.asarray(p), precision=4, threshold=8)
         return (f"BJResult(b={fmt(self.b)}, f={fmt(self.f)}, c={fmt(self.c)}, d={fmt(self.d)}, "
                 f"loss={self.loss:.4g}, converged={self.converged}, nfev={self.nfev})")
+
+    def plot(self, ax=None, Ts=1.0, w=None):
+        """Magnitude of the plant model ``B/F`` and of the noise model ``C/D``.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw; a new figure if None.
+        Ts : float, optional
+            Sampling time: the frequency axis is in rad/s (rad/sample for ``Ts = 1``).
+        w : array_like, optional
+            Frequencies in rad/sample; default 400 log-spaced points up to pi.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes.
+
+        Notes
+        -----
+        Not in T as a figure: the Box-Jenkins fit of Ljung §7.4 that T §5.2.2 compares with.
+        """
+        w = np.logspace(-3, np.log10(np.pi), 400) if w is None else np.asarray(w, dtype=float)
+        with thesis_context():
+            ax = new_axes(ax)
+            ax.semilogx(w / Ts, mag_db(polyval_q(self.b, w) / polyval_q(self.f, w)), color="k",
+                        label=r"$\hat G = B/F$")
+            ax.semilogx(w / Ts, mag_db(polyval_q(self.c, w) / polyval_q(self.d, w)), color="0.45",
+                        label=r"$\hat H = C/D$")
+            ax.set_xlabel("frequency [rad/s]" if Ts != 1.0 else "frequency [rad/sample]")
+            ax.set_ylabel("magnitude [dB]")
+            ax.legend()
+        return ax
 
 
 def _bj_init_plant(u, y, nb, nf, nk):
