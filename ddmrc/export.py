@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .exceptions import InputError, InputTypeError
-from .systems import trim_q, as_tf, qcoeffs, remove_unit_roots, unit_root_multiplicity
+from .polynomials import remove_unit_roots, trim_q, unit_root_multiplicity
+from .systems import as_tf, qcoeffs
 
 __all__ = ["Coefficients", "coefficients", "difference_equation"]
 

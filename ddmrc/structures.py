@@ -22,11 +22,14 @@ PythonVRFT's example 4; PythonVRFT's examples 1-3 list the PI basis the other wa
 To keep a peer's order, give its list of transfer functions to :func:`from_basis`.
 """
 
+import control
 import numpy as np
 from numpy.polynomial import polynomial as _P
+from scipy.signal import lfilter
 
 from .exceptions import InputError, InputTypeError
-from .systems import polyval_q, trim_q, as_tf, polymul, qcoeffs, qtf, remove_unit_roots, unit_root_multiplicity
+from .polynomials import polymul, polyval_q, remove_unit_roots, trim_q, unit_root_multiplicity
+from .systems import as_tf, qcoeffs, qtf
 
 __all__ = ["Structure", "fir", "laguerre", "integral", "fixed", "pid", "from_basis"]
 
@@ -202,8 +205,6 @@ class Structure:
         T §2.5 uses a Laguerre controller of order 30 with poles at 0.8 (Fig. 2.10), beyond the order at
         which the expanded transfer function is reliable.
         """
-        import control
-
         rho = _check_rho(rho, self.n_params)
         Ts = self.Ts if Ts is None else Ts
         if self._laguerre is None:
@@ -427,7 +428,6 @@ class Structure:
         -----
         The regressors ``beta (1 - M) y`` of the error signal (2.10), i.e. ``phi(t)`` of (2.19)-(2.20).
         """
-        from scipy.signal import lfilter
         if fnum is None:
             fred, den = np.ones(1), self.full_den()
         else:
@@ -786,8 +786,6 @@ def from_basis(basis, Ts=None, name=None):
     >>> qcoeffs(s.controller([-1.08, 1.2]))                 # -1.08/(z-1) + 1.2 z/(z-1)
     (array([ 1.2 , -1.08]), array([ 1., -1.]))
     """
-    import control
-
     if isinstance(basis, (control.TransferFunction, control.StateSpace)) or not hasattr(basis, "__len__"):
         raise InputTypeError(f"`basis` must be a list of transfer functions, got {type(basis).__name__}; wrap a "
                              "single one in a list.")

@@ -15,12 +15,23 @@ import numbers
 import control
 import numpy as np
 from scipy import signal
+from scipy.optimize import minimize_scalar
 
 from .exceptions import InputError, InputTypeError
 
+# The q^-1 polynomial helpers live in ddmrc.polynomials; re-exported so that existing imports keep working.
+from .polynomials import (  # noqa: F401
+    polyadd,
+    polymul,
+    polyval_q,
+    remove_unit_roots,
+    roots_q,
+    trim_q,
+    unit_root_multiplicity,
+)
+
 __all__ = [
-    "qtf", "qcoeffs", "as_tf", "freqresp", "polymul", "polyadd", "unit_root_multiplicity",
-    "remove_unit_roots", "is_stable", "is_proper", "is_strictly_proper", "closed_loop",
+    "qtf", "qcoeffs", "as_tf", "freqresp", "is_stable", "is_proper", "is_strictly_proper", "closed_loop",
     "characteristic_polynomial", "is_stabilizing", "check_one_minus", "lsim", "lsim_periodic", "freq_grid",
     "dft_frequencies", "h2norm2", "hinfnorm", "check_model", "one_minus", "check_noise_model",
 ]
@@ -162,12 +173,6 @@ def qcoeffs(sys):
     return trim_q(b), trim_q(a)
 
 
-def trim_q(p):
-    p = np.asarray(p, dtype=float)
-    nz = np.flatnonzero(p)
-    return p[: nz[-1] + 1].copy() if nz.size else np.zeros(1)
-
-
 def as_tf(sys, Ts=None, name="system", check_dt=True):
     """Return ``sys`` as a discrete SISO :class:`control.TransferFunction`.
 
@@ -264,121 +269,6 @@ def _from_scipy(sys, name):
     return control.tf(num[0], den, True if dt is True else float(dt))
 
 
-def polymul(*polys):
-    """Product of polynomials in q^-1.
-
-    Parameters
-    ----------
-    *polys : array_like
-        Coefficient arrays in ascending powers of q^-1.
-
-    Returns
-    -------
-    ndarray
-        Coefficients of the product (``[1.]`` for no argument).
-
-    Notes
-    -----
-    Not in T: polynomial arithmetic for the uncancelled closed-loop polynomials (:func:`closed_loop`).
-    """
-    out = np.ones(1)
-    for p in polys:
-        out = np.convolve(out, np.asarray(p, dtype=float))
-    return out
-
-
-def polyadd(p, q):
-    """Sum of two polynomials in q^-1.
-
-    Parameters
-    ----------
-    p, q : array_like
-        Coefficient arrays in ascending powers of q^-1 (of any lengths).
-
-    Returns
-    -------
-    ndarray
-        Coefficients of ``p + q``, as long as the longer one.
-
-    Notes
-    -----
-    Not in T: polynomial arithmetic (see :func:`polymul`).
-    """
-    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
-    n = max(p.size, q.size)
-    return np.pad(p, (0, n - p.size)) + np.pad(q, (0, n - q.size))
-
-
-def polyval_q(p, w):
-    """Evaluate the q^-1 polynomial ``p`` at ``q^-1 = e^{-jw}``."""
-    z1 = np.exp(-1j * np.asarray(w, dtype=float))
-    return np.polyval(np.asarray(p)[::-1], z1)
-
-
-def unit_root_multiplicity(p, tol=1e-9):
-    """Number of roots of the q^-1 polynomial ``p`` at q = 1 (factors ``1 - q^-1``).
-
-    Parameters
-    ----------
-    p : array_like
-        Coefficients in ascending powers of q^-1.
-    tol : float, optional
-        Relative tolerance on ``|p(1)|`` (scaled by the largest coefficient and the length).
-
-    Returns
-    -------
-    int
-        The multiplicity of the root at 1.
-
-    Notes
-    -----
-    Counts integrators.  With ``n_i`` integrators in the loop ``K G``, T §3.2 needs ``1 - M`` to
-    have ``n_z >= n_i`` zeros at 1 for ``Delta(rho)`` (Theorem 3.1) to be stable; the stability
-    modules compare the two counts.
-    """
-    p = trim_q(p)
-    m = 0
-    scale = max(np.abs(p).max(), 1.0)
-    while p.size > 1 and abs(p.sum()) <= tol * scale * p.size:
-        p, _ = _deflate(p)
-        m += 1
-    return m
-
-
-def _deflate(p):
-    """Divide ``p`` by ``1 - q^-1``; returns (quotient, remainder)."""
-    # p(x) = (1 - x) c(x): c_k = sum_{i<=k} p_i
-    c = np.cumsum(p)
-    return c[:-1], c[-1]
-
-
-def remove_unit_roots(p, m):
-    """Divide the q^-1 polynomial ``p`` by ``(1 - q^-1)^m``.
-
-    Parameters
-    ----------
-    p : array_like
-        Coefficients in ascending powers of q^-1; it must have (at least) ``m`` roots at 1.
-    m : int
-        Number of factors ``1 - q^-1`` to remove.
-
-    Returns
-    -------
-    ndarray
-        The quotient; the remainder, zero when the roots are there, is dropped without a check.
-
-    Notes
-    -----
-    Cancels integrators against the zeros at 1 of ``1 - M``, the cancellation that T §3.2 relies
-    on for ``Delta(rho)`` to be stable when ``K(rho)`` has an integrator (see
-    :func:`unit_root_multiplicity`).
-    """
-    p = trim_q(p)
-    for _ in range(m):
-        p, _ = _deflate(p)
-    return p
-
-
 def freqresp(sys, w):
     """Frequency response ``H(e^{jw})`` of a discrete system at ``w`` (rad/sample).
 
@@ -451,12 +341,6 @@ def is_strictly_proper(sys):
     """
     b, _ = qcoeffs(sys)
     return b[0] == 0
-
-
-def roots_q(p):
-    """Roots in z of the q^-1 polynomial p (z^n p(z^-1) has the coefficients of p, descending)."""
-    p = trim_q(p)
-    return np.roots(p) if p.size > 1 else np.zeros(0)
 
 
 def is_stable(sys, margin=0.0):
@@ -734,8 +618,6 @@ def hinfnorm(sys, n=1 << 14):
     golden-section search between the neighbours of the largest grid value refines the peak; the
     result is a lower bound that can miss a peak narrower than the grid.
     """
-    from scipy.optimize import minimize_scalar
-
     b, a = qcoeffs(sys) if not isinstance(sys, (tuple, list)) else sys
     w = np.linspace(0, np.pi, n)
     mag = np.abs(polyval_q(b, w) / polyval_q(a, w))
