@@ -47,6 +47,7 @@ parts:
           - file: notebooks/own_data
       - file: book/cluster
       - file: book/performance
+      - file: book/contributing
   - caption: Reproduction
     chapters:
       - file: book/reproduction

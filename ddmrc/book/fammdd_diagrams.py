@@ -23,6 +23,7 @@ import numpy as np
 import schemdraw.dsp as dsp
 from matplotlib.patches import Arc, Circle
 
+from ..plants.fammdd import FammddParameters, five_bar
 from .diagrams import DiagramFigure, Sketch
 
 __all__ = ["schematic", "change_of_variables", "tuning_setup"]
@@ -174,10 +175,6 @@ def schematic(ax=None, params=None, ltilde=None, alpha=0.35):
     -----
     T §2.5, Fig. 2.6 (a schematic); ``l`` is a nonlinear function of ``l~ = (alpha1 - alpha2)/2``.
     """
-    # Imported here while ddmrc/plants/__init__.py still imports the old path (ddmrc.plants.fammdd_diagrams,
-    # which imports this module): at the top it would be a cycle. To the top once that import is gone.
-    from ..plants.fammdd import FammddParameters, _five_bar  # noqa: PLC0415
-
     P = FammddParameters() if params is None else params
     lt = P.nominal_ltilde if ltilde is None else float(ltilde)
     new = ax is None
@@ -186,7 +183,7 @@ def schematic(ax=None, params=None, ltilde=None, alpha=0.35):
         fig.set_size_inches(4.6, 4.2)
         ax = fig.add_axes((0, 0, 1, 1))
     b1, b2 = alpha + lt, alpha - lt
-    E1, E2, W, _, _ = _five_bar(P, b1, b2)
+    E1, E2, W, _, _ = five_bar(P, b1, b2)
     O0 = np.zeros(2)
     kw = dict(color="k", lw=2.2, solid_capstyle="round")
     ax.plot(*np.c_[O0, E1], **kw)
