@@ -14,8 +14,10 @@ Examples
 """
 
 import numpy as np
+from numpy.polynomial import polynomial as _P
 
-__all__ = ["trim_q", "polyval_q", "roots_q", "polymul", "polyadd", "unit_root_multiplicity", "remove_unit_roots"]
+__all__ = ["trim_q", "polyval_q", "roots_q", "polymul", "polyadd", "divides", "lcm", "unit_root_multiplicity",
+           "remove_unit_roots"]
 
 
 def trim_q(p):
@@ -129,6 +131,65 @@ def polyadd(p, q):
     p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
     n = max(p.size, q.size)
     return np.pad(p, (0, n - p.size)) + np.pad(q, (0, n - q.size))
+
+
+def divides(p, q, tol=1e-9):
+    """Quotient ``q / p`` of q^-1 polynomials if ``p`` divides ``q`` (to ``tol``), else None.
+
+    Parameters
+    ----------
+    p, q : array_like
+        Coefficients in ascending powers of q^-1.
+    tol : float, optional
+        Largest remainder coefficient, relative to ``max(1, max|q|)``, that still counts as zero.
+
+    Returns
+    -------
+    ndarray or None
+        The coefficients of ``q / p``, or None when ``p`` does not divide ``q``.
+
+    Notes
+    -----
+    Not in T: finds the fixed factors that a structure's denominator shares with a basis function
+    (:func:`ddmrc.structures.from_basis`) or with the reference model.
+    """
+    quo, rem = _P.polydiv(np.asarray(q, dtype=float), np.asarray(p, dtype=float))
+    if rem.size and np.abs(rem).max() > tol * max(1.0, np.abs(q).max()):
+        return None
+    return trim_q(quo)
+
+
+def lcm(a, b):
+    """Least common multiple of two monic q^-1 polynomials, from their roots (poles) matched with multiplicity.
+
+    Parameters
+    ----------
+    a, b : array_like
+        Monic coefficient arrays in ascending powers of q^-1.
+
+    Returns
+    -------
+    ndarray
+        The monic least common multiple; roots within ``1e-6`` of 1 or -1 are set to exactly 1 or -1.
+
+    Notes
+    -----
+    Not in T: the common denominator of a list of basis functions (:func:`ddmrc.structures.from_basis`),
+    with the integrators (roots at 1, T §3.2) kept exact.
+    """
+    ra, rb = list(np.roots(a)), np.roots(b)
+    used = np.zeros(len(ra), bool)
+    extra = []
+    for p in rb:
+        d = np.array([abs(p - x) if not u else np.inf for x, u in zip(ra, used)]) if ra else np.zeros(0)
+        if d.size and d.min() <= 1e-6 * max(1.0, abs(p)):
+            used[int(np.argmin(d))] = True
+        else:
+            extra.append(p)
+    roots = np.array(ra + extra, dtype=complex)
+    for target in (1.0, -1.0):                   # keep the roots that matter most exact
+        roots[np.abs(roots - target) <= 1e-6] = target
+    return np.real(np.poly(roots))
 
 
 def unit_root_multiplicity(p, tol=1e-9):

@@ -24,11 +24,10 @@ To keep a peer's order, give its list of transfer functions to :func:`from_basis
 
 import control
 import numpy as np
-from numpy.polynomial import polynomial as _P
 from scipy.signal import lfilter
 
 from .exceptions import InputError, InputTypeError
-from .polynomials import polymul, polyval_q, remove_unit_roots, trim_q, unit_root_multiplicity
+from .polynomials import divides, lcm, polymul, polyval_q, remove_unit_roots, trim_q, unit_root_multiplicity
 from .systems import as_tf, qcoeffs, qtf
 
 __all__ = ["Structure", "fir", "laguerre", "integral", "fixed", "pid", "from_basis"]
@@ -713,31 +712,6 @@ def pid(Ts, Tf=0.0, terms="pid"):
     return Structure(nums, den, 1 if has_i else 0, Ts, name=f"{terms.upper()} (Tf={Tf})")
 
 
-def _divides(p, q, tol=1e-9):
-    """Quotient ``q / p`` of q^-1 polynomials if ``p`` divides ``q`` (to ``tol``), else None."""
-    quo, rem = _P.polydiv(np.asarray(q, dtype=float), np.asarray(p, dtype=float))
-    if rem.size and np.abs(rem).max() > tol * max(1.0, np.abs(q).max()):
-        return None
-    return trim_q(quo)
-
-
-def _lcm(a, b):
-    """Least common multiple of two monic q^-1 polynomials, from their roots (poles) matched with multiplicity."""
-    ra, rb = list(np.roots(a)), np.roots(b)
-    used = np.zeros(len(ra), bool)
-    extra = []
-    for p in rb:
-        d = np.array([abs(p - x) if not u else np.inf for x, u in zip(ra, used)]) if ra else np.zeros(0)
-        if d.size and d.min() <= 1e-6 * max(1.0, abs(p)):
-            used[int(np.argmin(d))] = True
-        else:
-            extra.append(p)
-    roots = np.array(ra + extra, dtype=complex)
-    for target in (1.0, -1.0):                   # keep the roots that matter most exact
-        roots[np.abs(roots - target) <= 1e-6] = target
-    return np.real(np.poly(roots))
-
-
 def from_basis(basis, Ts=None, name=None):
     """Structure from a list of basis transfer functions ``[beta_0, beta_1, ...]``, in that order.
 
@@ -815,12 +789,12 @@ def from_basis(basis, Ts=None, name=None):
         dens.append(bd)
     den = dens[0]
     for d in dens[1:]:
-        if _divides(d, den) is not None:
+        if divides(d, den) is not None:
             continue
-        den = d if _divides(den, d) is not None else _lcm(den, d)
+        den = d if divides(den, d) is not None else lcm(den, d)
     rows = []
     for i, (bn, bd) in enumerate(zip(nums, dens)):
-        cof = _divides(bd, den, tol=1e-7)
+        cof = divides(bd, den, tol=1e-7)
         if cof is None:                          # cannot happen for an exact LCM; guards against rounding
             raise InputError(f"could not put `basis[{i}]` over the common denominator {np.round(den, 6).tolist()}; "
                              "give the basis functions with a shared denominator.")

@@ -35,7 +35,7 @@ MAX_LINES = 800
 LONG_FILES = {
     "ddmrc/bounds.py": 2071,
     "ddmrc/validation.py": 825,
-    "ddmrc/structures.py": 833,
+    "ddmrc/structures.py": 805,
 }
 
 #: (importer, private name) pairs that exist today: being removed in issue 16. Only remove entries.
