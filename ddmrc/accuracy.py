@@ -50,8 +50,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .exceptions import InputError, InputTypeError
+from .polynomials import polymul, polyval_q
 from .structures import Structure
-from .systems import polyval_q, as_tf, check_model, is_stable, one_minus, polymul, qcoeffs
+from .systems import as_tf, check_model, is_stable, one_minus, qcoeffs
 
 __all__ = ["optimal_rho", "SpectralTerms", "spectral_terms", "p_p", "p_i", "p_iv", "p_c", "p_eiv", "p_m",
            "covariances"]
