@@ -159,3 +159,25 @@ def test_render_and_pickle():
     clone = pickle.loads(pickle.dumps(plant))
     assert clone.params == plant.params and clone.reset(seed=0) == 0.0
     assert isinstance(clone.linearized(), type(ddmrc.qtf([0, 1], [1], TS)))
+
+
+def test_cached_lab_sessions(tmp_path):
+    from ddmrc.plants import torsional
+    r = signals.prbs(5, 2, amplitude=0.5)
+    r = r - r[:31].mean()
+    y = torsional.open_loop_run(r, period=31, seed=np.random.SeedSequence(0), memory=str(tmp_path))
+    assert np.array_equal(y, torsional.open_loop_run(r, period=31, seed=0, memory=False))
+    assert np.array_equal(y, torsional.open_loop_run(r, period=31, seed=0, memory=str(tmp_path)))
+    yd, drift = torsional.remove_drift(y, 31)
+    assert abs(yd.mean()) < 1e-9 and np.isfinite(drift)
+    K = ddmrc.qtf([0.05, -0.04], [1, -1], 0.06)
+    ref = signals.prbs(5, 3, amplitude=20.0)
+    y, u, nsat = torsional.loop_run(K, ref, seed=1, memory=False)
+    ok, env = torsional.bounded(y, ref, 31)
+    assert np.all(np.isfinite(y)) and env.shape == (3,) and isinstance(ok, bool) and nsat >= 0
+    y, u, nsat = torsional.loop_run(-10 * K, ref, seed=1, memory=False, limit=100.0)     # unstable: the limit trips
+    k = int(np.argmax(np.isnan(y)))
+    assert k > 0 and np.all(np.isnan(y[k:])) and np.all(u[k:] == 0) and not torsional.bounded(y, ref, 31)[0]
+    with pytest.raises(InputError, match="Generator"):
+        torsional.open_loop_run(r, period=31, seed=np.random.default_rng(0), memory=False)
+    assert torsional.MODEL_VERSION.startswith("torsional-")

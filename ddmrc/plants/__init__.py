@@ -23,8 +23,9 @@ _NAMES = {"TorsionalPlant": "torsional", "TorsionalParameters": "torsional", "Py
 # Submodules reachable as attributes, loaded on first use.
 _MODULES = ("fammdd", "fammdd_diagrams", "torsional", "pybullet_base")
 
-__all__ = ["LinearPlant", "LTIFilter", "StateSpaceFilter", "step_filter", "open_loop_experiment", "closed_loop_experiment",
-           "closed_loop", "open_loop", "LoopRun", "benchmarks", "simulate", "fammdd", "fammdd_diagrams", "torsional",
+__all__ = ["LinearPlant", "LTIFilter", "StateSpaceFilter", "step_filter", "open_loop_experiment",
+           "closed_loop_experiment", "closed_loop", "open_loop", "LoopRun", "benchmarks", "simulate", "fammdd",
+           "fammdd_diagrams", "torsional",
            "pybullet_base", "TorsionalPlant", "TorsionalParameters", "PyBulletPlant"]
 
 

@@ -77,6 +77,12 @@ reference models of T are small: ``|M(z0)|`` bounds ``delta`` from below for a z
 unit circle, and it is at most 0.09 here, far below ``delta_N = 0.8``; so the assumption does not
 change the design.  :meth:`TorsionalPlant.linearized` gives the sampled model.
 
+**Experiments** (the lab sessions of T §3.6.3), cached with ``joblib.Memory`` in
+:func:`cache_location`: :func:`open_loop_run` (T Fig 2.1 with a PRBS) and :func:`loop_run` (the loop
+``u = K (reference - y)`` of Fig 3.5/3.6, with the ECP's safety limit), both keyed by the parameters, the
+signals, the seed and :data:`MODEL_VERSION`; :func:`remove_drift` is the lab engineer's correction of
+the integrating plant's open-loop output, :func:`bounded` the verdict on a closed-loop run.
+
 Examples
 --------
 >>> from ddmrc.plants.torsional import TorsionalPlant
@@ -88,17 +94,23 @@ Examples
 True
 """
 
+import hashlib
+import inspect
 import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from scipy.signal import cont2discrete, ss2tf
 
+from .. import montecarlo
 from ..exceptions import InputError
-from ..systems import qtf
+from ..systems import qcoeffs, qtf
+from . import experiments, linear, pybullet_base, simulate
+from .linear import LTIFilter
 from .pybullet_base import PyBulletPlant
 
-__all__ = ["TorsionalParameters", "TorsionalPlant"]
+__all__ = ["TorsionalParameters", "TorsionalPlant", "open_loop_run", "loop_run", "remove_drift", "bounded",
+           "cache_location", "MODEL_VERSION"]
 
 
 @dataclass(frozen=True)
@@ -538,3 +550,223 @@ class TorsionalPlant(PyBulletPlant):
         proj = c.computeProjectionMatrixFOV(fov=40, aspect=width / height, nearVal=0.05, farVal=5.0)
         return self._camera_image(width, height, view, proj, (1.0, -1.5, 2.5))
 
+
+# --- the lab sessions of T §3.6.3, cached ------------------------------------------------------------
+
+def cache_location(start=None):
+    """``.ddmrc_cache/torsional`` in the repository root, or ``$DDMRC_CACHE_DIR/torsional``.
+
+    Parameters
+    ----------
+    start : str or path-like, optional
+        Where to start looking upwards for the repository root (default: the working directory).
+
+    Returns
+    -------
+    str
+        The folder (:func:`ddmrc.montecarlo.cache_dir` with the subfolder ``torsional``).
+
+    Notes
+    -----
+    Not in T: where :func:`open_loop_run` and :func:`loop_run` keep their runs.
+    """
+    return str(montecarlo.cache_dir("torsional", start))
+
+
+def _memory(memory):
+    if memory is True:
+        return montecarlo.memory(cache_location())
+    if isinstance(memory, str):
+        return montecarlo.memory(memory)
+    return memory
+
+
+def _seed_key(seed):
+    """A seed as plain numbers (hashable by joblib): ``(entropy, spawn_key)`` of its SeedSequence."""
+    if isinstance(seed, np.random.Generator):
+        raise InputError("`seed` must be an int or a SeedSequence (a Generator cannot be part of a cache key).")
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return (int(ss.entropy), tuple(int(k) for k in ss.spawn_key))
+
+
+def _seed_sequence(key):
+    return np.random.SeedSequence(key[0], spawn_key=key[1])
+
+
+def _params(params):
+    P = TorsionalParameters() if params is None else params
+    if not isinstance(P, TorsionalParameters):
+        raise InputError(f"`params` must be a TorsionalParameters, got {type(P).__name__}.")
+    return asdict(P)
+
+
+def _open_loop(params, r, period, warmup_periods, seed, Ts, version):
+    plant = TorsionalPlant(TorsionalParameters(**params), Ts=Ts)
+    exp = experiments.open_loop_experiment(plant, r, period=period, seed=_seed_sequence(seed),
+                                           warmup_periods=warmup_periods)
+    return exp.y
+
+
+def open_loop_run(r, *, period, params=None, seed=0, warmup_periods=0, Ts=0.06, memory=True):
+    """The open-loop experiment of T Fig 2.1 on the torsional plant: ``u = r``; the measured ``y`` (deg), cached.
+
+    Parameters
+    ----------
+    r : array_like
+        Amplifier command (V), a whole number of periods (e.g. a zero-mean PRBS).
+    period : int
+        Period of ``r`` (samples).
+    params : TorsionalParameters, optional
+        Physical parameters (default: the nominal values).
+    seed : int or numpy.random.SeedSequence
+        Seed of the torque disturbance.
+    warmup_periods : int
+        Periods run before recording (0: the record starts from rest).
+    Ts : float
+        Sampling time (s).
+    memory : bool, str or joblib.Memory
+        ``True``: cache in :func:`cache_location`; a path: cache there; ``False``: no cache.
+
+    Returns
+    -------
+    ndarray
+        The encoder angle of the top disc (deg), as long as ``r``: it drifts (the integrator and the
+        amplifier offset; :func:`remove_drift`).
+
+    Notes
+    -----
+    T §3.6.3: the open-loop experiment from which the controllers of Fig 3.5 and 3.6 are tuned, run with
+    :func:`~ddmrc.plants.open_loop_experiment`; the cache key holds :data:`MODEL_VERSION`.
+    """
+    args = (_params(params), np.asarray(r, dtype=float), int(period), int(warmup_periods), _seed_key(seed),
+            float(Ts), MODEL_VERSION)
+    if memory is False or memory is None:
+        return _open_loop(*args)
+    return _memory(memory).cache(_open_loop)(*args)
+
+
+def _loop(params, num, den, reference, seed, Ts, limit, version):
+    plant = TorsionalPlant(TorsionalParameters(**params), Ts=Ts)
+    run = simulate.closed_loop(plant, LTIFilter(num, den), reference=reference, seed=_seed_sequence(seed),
+                               stop=limit)
+    n = reference.size
+    y, u = np.full(n, np.nan), np.zeros(n)
+    y[:run.y.size], u[:run.u.size] = run.y, run.u
+    return y, u, plant.n_saturated
+
+
+def loop_run(controller, reference, *, params=None, seed=0, Ts=0.06, limit=1000.0, memory=True):
+    """The plant in feedback with ``controller`` from rest, ``u = K (reference - y)`` (T Fig 3.5, 3.6), cached.
+
+    As on the ECP, the run stops when the tracking error exceeds ``limit`` (the safety limit switches the
+    drive off): ``y`` is NaN from the next sample on and ``u`` is 0.
+
+    Parameters
+    ----------
+    controller : control.TransferFunction
+        The controller ``K`` (V/deg), sampled at ``Ts``.
+    reference : array_like
+        Reference of the top disc (deg).
+    params : TorsionalParameters, optional
+        Physical parameters (default: the nominal values).
+    seed : int or numpy.random.SeedSequence
+        Seed of the torque disturbance.
+    Ts : float
+        Sampling time (s).
+    limit : float
+        Safety limit of the tracking error (deg).
+    memory : bool, str or joblib.Memory
+        Cache, as in :func:`open_loop_run`.
+
+    Returns
+    -------
+    y : ndarray
+        Encoder angle of the top disc (deg).
+    u : ndarray
+        Amplifier command (V), before the saturation.
+    n_saturated : int
+        Samples with a saturated command.
+
+    Notes
+    -----
+    T §3.6.3 (Fig. 3.5, 3.6): the closed-loop tests of ``K1``, ``K2`` and ``K3``, run with
+    :func:`~ddmrc.plants.simulate.closed_loop`.
+    """
+    num, den = qcoeffs(controller)
+    args = (_params(params), num, den, np.asarray(reference, dtype=float), _seed_key(seed), float(Ts),
+            float(limit), MODEL_VERSION)
+    if memory is False or memory is None:
+        return _loop(*args)
+    return _memory(memory).cache(_loop)(*args)
+
+
+def remove_drift(y, period):
+    """Remove the linear drift of an integrating plant's periodic open-loop output, and its mean.
+
+    Parameters
+    ----------
+    y : array_like
+        Output, a whole number of periods.
+    period : int
+        Period (samples).
+
+    Returns
+    -------
+    y : ndarray
+        ``y`` minus the straight line of slope (mean change over one period) / ``period``, then minus its
+        mean.
+    drift : float
+        The drift per period.
+
+    Notes
+    -----
+    T §3.6.3: the correction a lab engineer makes to the open-loop data of the integrating torsional
+    plant, whose amplifier offset makes it drift; without it, the data are not periodic (T A5).
+    """
+    y = np.asarray(y, dtype=float)
+    slope = np.mean(y[period:] - y[:-period]) / period
+    yd = y - slope * np.arange(y.size)
+    return yd - yd.mean(), slope * period
+
+
+def bounded(y, reference, period):
+    """Is a closed-loop run bounded: the tracking-error envelope of the last period not above the first's?
+
+    Parameters
+    ----------
+    y : array_like
+        Output of :func:`loop_run` (NaN after the safety limit tripped).
+    reference : array_like
+        Its reference, a whole number of periods.
+    period : int
+        Period (samples).
+
+    Returns
+    -------
+    stable : bool
+        No NaN, and the last period's maximal error is at most 1.05 times the first's plus 1 deg and below
+        5 times the largest reference.
+    envelope : ndarray
+        Maximal absolute tracking error of each period.
+
+    Notes
+    -----
+    T §3.6.3: "stable on the plant" in the sense of the experiments of Fig. 3.5 and 3.6.
+    """
+    y, reference = np.asarray(y, dtype=float), np.asarray(reference, dtype=float)
+    env = np.abs(reference - y).reshape(-1, period).max(axis=1)
+    if np.isnan(y).any():
+        return False, env
+    return bool(env[-1] <= 1.05 * env[0] + 1.0 and env[-1] < 5 * np.abs(reference).max()), env
+
+
+def _model_version():
+    """Hash of the source of everything that determines a simulated run of this plant."""
+    h = hashlib.sha1()
+    for module in (inspect.getmodule(TorsionalPlant), pybullet_base, linear, simulate, experiments):
+        h.update(inspect.getsource(module).encode())
+    return h.hexdigest()[:16]
+
+
+#: Hash of the source of the plant and of the code that runs its experiments: part of every cache key.
+MODEL_VERSION = "torsional-" + _model_version()
