@@ -24,6 +24,9 @@ from pathlib import Path
 
 import pytest
 
+import ddmrc
+import ddmrc.book
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "ddmrc"
 FILES = sorted(PACKAGE.rglob("*.py"))
@@ -232,3 +235,8 @@ def test_contributors_page_names_exist():
         if not (parent and _is_module(parent) and hasattr(importlib.import_module(parent), attr)):
             missing.append(name)
     assert not missing, f"book/contributing.md names modules or objects that do not exist: {missing}"
+
+
+@pytest.mark.parametrize("old", ["report", "precision", "diagrams"])
+def test_old_book_names_still_work(old):
+    assert getattr(ddmrc, old) is getattr(ddmrc.book, old)
