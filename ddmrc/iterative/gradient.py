@@ -39,30 +39,29 @@ def filt(b, dens, x):
     return y
 
 
+def _per_parameter(n, dn, dd, x, num_term, den_term):
+    """``num_term(dn_j) - den_term(dd_j)`` for every j, shape (n, len(x)); a zero row contributes nothing."""
+    out = np.zeros((n, x.size))
+    for j in range(n):
+        if np.any(dn[j]):
+            out[j] += num_term(dn[j])
+        if np.any(dd[j]):
+            out[j] -= den_term(dd[j])
+    return out
+
+
 def deriv(C, rho, x):
     """``dC/drho_j x`` for every j, shape (n, len(x))."""
     b, a = C.coeffs(rho)
-    dn, dd = C.dnum(rho), C.dden(rho)
-    out = np.zeros((C.n_params, x.size))
-    for j in range(C.n_params):
-        if np.any(dn[j]):
-            out[j] += filt(dn[j], [a], x)
-        if np.any(dd[j]):
-            out[j] -= filt(polymul(b, dd[j]), [a, a], x)
-    return out
+    return _per_parameter(C.n_params, C.dnum(rho), C.dden(rho), x, lambda n: filt(n, [a], x),
+                          lambda d: filt(polymul(b, d), [a, a], x))
 
 
 def rel_deriv(C, rho, x):
     """``(1/C) dC/drho_j x = (n_j/N - d_j/D) x`` for every j (B §2.1, 1-DOF)."""
     b, a = C.coeffs(rho)
-    dn, dd = C.dnum(rho), C.dden(rho)
-    out = np.zeros((C.n_params, x.size))
-    for j in range(C.n_params):
-        if np.any(dn[j]):
-            out[j] += filt(dn[j], [b], x)
-        if np.any(dd[j]):
-            out[j] -= filt(dd[j], [a], x)
-    return out
+    return _per_parameter(C.n_params, C.dnum(rho), C.dden(rho), x, lambda n: filt(n, [b], x),
+                          lambda d: filt(d, [a], x))
 
 
 def _same_den(Cr, Cy):
@@ -77,21 +76,12 @@ def cross_deriv(Cr, Cy, rho, x):
     br, ar = Cr.coeffs(rho)
     by, ay = Cy.coeffs(rho)
     dn, dd = Cy.dnum(rho), Cy.dden(rho)
-    out = np.zeros((Cr.n_params, x.size))
     if _same_den(Cr, Cy):              # (1/C_r) dC_y = n_yj/N_r - N_y d_j/(N_r D)
-        for j in range(Cr.n_params):
-            if np.any(dn[j]):
-                out[j] += filt(dn[j], [br], x)
-            if np.any(dd[j]):
-                out[j] -= filt(polymul(by, dd[j]), [br, ay], x)
-        return out
+        return _per_parameter(Cr.n_params, dn, dd, x, lambda n: filt(n, [br], x),
+                              lambda d: filt(polymul(by, d), [br, ay], x))
     z = filt(ar, [br], x)             # (D_r/N_r) x, then dC_y = (n_yj D_y - N_y d_yj)/D_y^2
-    for j in range(Cr.n_params):
-        if np.any(dn[j]):
-            out[j] += filt(dn[j], [ay], z)
-        if np.any(dd[j]):
-            out[j] -= filt(polymul(by, dd[j]), [ay, ay], z)
-    return out
+    return _per_parameter(Cr.n_params, dn, dd, x, lambda n: filt(n, [ay], z),
+                          lambda d: filt(polymul(by, d), [ay, ay], z))
 
 
 def _max_root(p):

@@ -91,35 +91,38 @@ class IFTResult:
     method: str = "IFT"
     settings: dict = field(default_factory=dict, repr=False)
 
+    def _per_iterate(self, attr):
+        return np.array([getattr(h, attr) for h in self.history])
+
     @property
     def J(self):
         """Measured criterion per iterate."""
-        return np.array([h.J for h in self.history])
+        return self._per_iterate("J")
 
     @property
     def J_nominal(self):
         """Noise-free criterion per iterate (NaN where unknown)."""
-        return np.array([h.J_nominal for h in self.history])
+        return self._per_iterate("J_nominal")
 
     @property
     def rhos(self):
         """Parameters per iterate, shape (iterations + 1, n_params)."""
-        return np.array([h.rho for h in self.history])
+        return self._per_iterate("rho")
 
     @property
     def experiments_per_iterate(self):
         """Experiments spent to obtain each iterate."""
-        return np.array([h.experiments for h in self.history])
+        return self._per_iterate("experiments")
 
     @property
     def halvings(self):
         """Total number of step halvings."""
-        return int(sum(h.halvings for h in self.history))
+        return int(self._per_iterate("halvings").sum())
 
     @property
     def aborted(self):
         """Experiments run with a rejected (unstable or diverging) candidate."""
-        return int(sum(h.aborted for h in self.history))
+        return int(self._per_iterate("aborted").sum())
 
     def __repr__(self):
         rho = np.array2string(np.asarray(self.rho), precision=4, threshold=8)
