@@ -63,14 +63,14 @@ import numpy as np
 from .data import Experiment
 from .exceptions import InfeasibleError, InputError, InputTypeError, SolverError
 from .stability import periodic_constraint
+from .solve import brl_constraints, fir_brl_constraints, solve_fir_bound, solve_line_bound  # noqa: F401 (re-exported)
 from .structures import Structure
 from .systems import check_model, hinfnorm, one_minus, polymul
 
 __all__ = [
     "grid_error", "truncation_error", "noise_factor", "theorem36_delta_N", "theorem37_delta_N",
     "FiniteDataBound", "theorem36_bound", "theorem37_bound", "line_radii",
-    "AffineStateSpace", "km_realisation", "km_hinfnorm", "brl_constraints", "fir_brl_constraints",
-    "fir_lmi_memory_bytes",
+    "AffineStateSpace", "km_realisation", "km_hinfnorm", "fir_lmi_memory_bytes",
     "FIREstimate", "fir_estimate", "fir_hinfnorm", "fir_noise_std", "noise_variance", "input_spectrum",
     "delta_impulse", "delta_response", "derivative_bound", "tail_bound", "DecayFit", "decay_fit",
     "BoundDesign", "design_theorem36", "design_theorem37", "design_fir_hinf",
@@ -660,7 +660,7 @@ def km_realisation(structure, M, Ts=None):
     Notes
     -----
     The remark after Theorem 3.6: ``||(1 - M)K(rho)||_inf`` "can be implemented using an LMI"; with this
-    realisation the bounded real lemma (:func:`brl_constraints`) is that LMI.
+    realisation the bounded real lemma (:func:`ddmrc.solve.brl_constraints`) is that LMI.
 
     Examples
     --------
@@ -713,75 +713,8 @@ def km_hinfnorm(structure, M, rho, n=1 << 14):
     return hinfnorm((num, polymul(oden, structure.den)), n)[0]
 
 
-def _col(x, n):
-    import cvxpy as cp
-    return cp.reshape(x, (n, 1), order="F")
-
-
-def _brl_lmi(APA, APB, BPB, P, C, D, bound, n):
-    """``[[A'PA - P, A'PB, C'], [B'PA, B'PB - g, D], [C, D, -g]] <= 0`` as a cvxpy constraint."""
-    import cvxpy as cp
-    g = _col(bound, 1)
-    Cc = _col(C, n)
-    Dc = _col(D, 1)
-    F = cp.bmat([[APA - P, APB, Cc],
-                 [APB.T, _col(BPB, 1) - g, Dc],
-                 [Cc.T, Dc.T, -g]])
-    return -(F + F.T) / 2 >> 0
-
-
-def brl_constraints(A, B, C, D, bound):
-    """Bounded real lemma: cvxpy constraints that impose ``||D + C (qI - A)^-1 B||_inf <= bound``.
-
-    For ``A`` stable, ``||H||_inf <= g`` if and only if there is ``P = P^T`` with::
-
-        [[A'PA - P, A'PB, C'], [B'PA, B'PB - g, D'], [C, D, -g]] <= 0
-
-    (Boyd et al. 1994, §2.7.3; the form with ``g`` instead of ``g^2`` keeps it linear in ``g``).
-    The LMI is affine in ``(P, C, D, g)``, so ``C``, ``D`` and ``bound`` may be affine cvxpy
-    expressions (of ``rho`` and ``t``).
-
-    Parameters
-    ----------
-    A : ndarray, shape (n, n)
-        Stable state matrix (constant).
-    B : ndarray, shape (n,)
-        Input vector (constant).
-    C : cvxpy expression or ndarray, shape (n,)
-        Output row.
-    D : cvxpy expression or float
-        Feedthrough.
-    bound : cvxpy expression or float
-        The bound ``g``.
-
-    Returns
-    -------
-    constraints : list
-        One PSD constraint of size ``n + 2``.
-    P : cvxpy.Variable
-        The ``n x n`` Lyapunov matrix (``n (n + 1)/2`` unknowns); None for ``n = 0``.
-
-    Notes
-    -----
-    T §3.5 (after (3.32)) implements H-infinity constraints with "the bounded real lemma" of its
-    reference [8], chapter 2; here for ``t >= ||(1 - M)K(rho)||_inf`` in the bounds of Theorems 3.6 and
-    3.7.
-    """
-    import cvxpy as cp
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    n = A.shape[0]
-    B = np.asarray(B, dtype=float).reshape(n, 1)
-    if n == 0:
-        return [cp.abs(D) <= bound], None
-    P = cp.Variable((n, n), symmetric=True)
-    APA = A.T @ P @ A
-    APB = A.T @ P @ B
-    BPB = B.T @ P @ B
-    return [_brl_lmi(APA, APB, BPB, P, C, D, bound, n)], P
-
-
 def fir_lmi_memory_bytes(Np):
-    """Memory of the dense KKT block an interior-point solver forms for :func:`fir_brl_constraints`.
+    """Memory of the dense KKT block an interior-point solver forms for :func:`ddmrc.solve.fir_brl_constraints`.
 
     Parameters
     ----------
@@ -807,48 +740,6 @@ def fir_lmi_memory_bytes(Np):
     Np = _integer(Np, "Np")
     d = (Np + 1) * (Np + 2) / 2
     return 8.0 * d * d
-
-
-def fir_brl_constraints(theta, bound):
-    """Bounded real lemma for the FIR model ``sum_t theta_t q^-t`` (T (3.32), Theorem 3.7).
-
-    Shift-register realisation of length ``Np``: ``Np - 1`` states, ``A`` the down-shift, ``B = e_1``,
-    ``C = theta[1:]``, ``D = theta[0]``; ``A'PA`` and ``A'PB`` are sub-blocks of ``P``.  One LMI of size
-    ``Np + 1`` with ``Np (Np - 1)/2`` unknowns besides ``theta``'s.
-
-    Parameters
-    ----------
-    theta : cvxpy expression, shape (Np,)
-        FIR coefficients, affine in the decision variables.
-    bound : cvxpy expression or float
-        The bound on ``||sum_t theta_t q^-t||_inf``.
-
-    Returns
-    -------
-    constraints : list
-        One PSD constraint (a plain modulus constraint for ``Np = 1``).
-    P : cvxpy.Variable or None
-        The Lyapunov matrix.
-
-    Notes
-    -----
-    T §3.5: "The constraint ``||Delta-hat||_inf < 1`` can be implemented using an LMI based on a
-    state-space representation of the FIR model"; "a large LMI, for which the computational load is
-    considerable": an interior-point solver needs ``O(Np^6)`` operations.
-    """
-    import cvxpy as cp
-    Np = theta.shape[0]
-    n = Np - 1
-    if n == 0:
-        return [cp.abs(theta[0]) <= bound], None
-    P = cp.Variable((n, n), symmetric=True)
-    if n > 1:
-        APA = cp.bmat([[P[1:, 1:], np.zeros((n - 1, 1))], [np.zeros((1, n - 1)), np.zeros((1, 1))]])
-        APB = cp.vstack([_col(P[1:, 0], n - 1), np.zeros((1, 1))])
-    else:
-        APA = np.zeros((1, 1))
-        APB = np.zeros((1, 1))
-    return [_brl_lmi(APA, APB, P[0, 0], P, theta[1:], theta[0], bound, n)], P
 
 
 # --------------------------------------------------------------------------------------------
@@ -1561,26 +1452,6 @@ class BoundDesign:
 
 
 
-_CLARABEL = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9}
-_OK = ("optimal", "optimal_inaccurate")
-_INFEASIBLE = ("infeasible",)          # "infeasible_inaccurate" certifies nothing: a SolverError names it
-
-
-def _solve(prob, solver, options):
-    """Solve a cvxpy problem; returns ``(seconds, failure)`` with ``failure`` the solver's error text or None."""
-    import cvxpy as cp
-    opts = dict(_CLARABEL if solver == "CLARABEL" else {})
-    if solver == "CLARABEL":
-        opts["chordal_decomposition_enable"] = False        # the dense LMIs fail with it (as in stability.py)
-    opts.update(options or {})
-    t0 = time.perf_counter()
-    try:
-        prob.solve(solver=solver, **opts)
-    except cp.error.SolverError as e:
-        return time.perf_counter() - t0, str(e)
-    return time.perf_counter() - t0, None
-
-
 def _infeasible_msg(what, bound, extra=""):
     return (f"no controller in the structure satisfies {what}: the finite-data bound delta_N = 1 - c1 - c2 "
             f"||(1-M)K(rho)||_inf with c1 = {bound.c1:.4g} and c2 = {bound.c2:.4g} is too small (it is negative for "
@@ -1609,29 +1480,11 @@ def _noise_args(A, gamma, p, sigma, Hv_inf):
     return A, gamma, p, sigma, Hv_inf
 
 
-def _km_constraint(km, rho, t, norm, n_grid):
-    """``t >= ||(1 - Ms)K(rho)||_inf``: bounded real lemma (``"lmi"``) or SOCs on a grid (``"grid"``)."""
-    import cvxpy as cp
-    if norm == "lmi":
-        cons, _ = brl_constraints(km.A, km.B, km.C0 + km.C1.T @ rho, km.D0 + km.D1 @ rho, t)
-        return cons
-    w = np.linspace(0, np.pi, int(n_grid))
-    H = km.freqresp_basis(w)
-    h = H[:, 0] + H[:, 1:] @ rho
-    return [cp.SOC(t * np.ones(w.size), cp.vstack([cp.real(h), cp.imag(h)]), axis=0)]
-
-
 def _check_norm(norm, n_grid):
     if norm not in ("lmi", "grid"):
         raise InputError(f"`norm` must be 'lmi' (bounded real lemma) or 'grid' (sampled), got {norm!r}.")
     if norm == "grid":
         _integer(n_grid, "n_grid", low=2)
-
-
-def _objective(prob, rho):
-    import cvxpy as cp
-    scale = 1.0 / max(float(prob.b @ prob.b), float(np.linalg.norm(prob.A, 2)) ** 2 * 1e-6, 1e-300)
-    return cp.Minimize(scale * cp.sum_squares(prob.A @ rho - prob.b))
 
 
 def _result(theorem, structure, experiment, prob, rho, t, bound, ms, w, Dh, active, delta_N_fn, solve_time, timings,
@@ -1718,7 +1571,6 @@ def design_theorem36(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf
     The design T §3.5 proposes after Theorem 3.6: (3.16) with the bound of the theorem, convex
     because ``||(1 - M)K(rho)||_inf`` enters through an LMI.
     """
-    import cvxpy as cp
     _check_norm(norm, n_grid)
     A, gamma, p, sigma, Hv_inf = _noise_args(A, gamma, p, sigma, Hv_inf)
     t_start = time.perf_counter()
@@ -1737,115 +1589,17 @@ def design_theorem36(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf
                 else "") + ",")
     if np.max(c1k) >= 1:
         raise InfeasibleError(_infeasible_msg("Theorem 3.6", bound, where + " leaves no bound for any controller."))
-
-    def build(nrm):
-        rho = cp.Variable(structure.n_params)
-        t = cp.Variable(nonneg=True)
-        g = con.c - con.D @ rho
-        cons = [cp.SOC(1 - c1k - bound.c2 * t, cp.vstack([cp.real(g), cp.imag(g)]), axis=0)]
-        cons += _km_constraint(km, rho, t, nrm, n_grid if nrm == "grid" else 256)
-        return cp.Problem(_objective(prob, rho), cons), rho, t
-
-    pr, rho, t = build(norm)
     t_build = time.perf_counter()
-    st, fail = _solve(pr, solver, solver_options)
     msg = _infeasible_msg("the constraints of Theorem 3.6 at the lines", bound, where + " and the noise term")
-    if fail is not None or pr.status not in _OK + _INFEASIBLE:
-        if norm == "lmi":
-            pr2, _, _ = build("grid")
-            st2, fail2 = _solve(pr2, solver, solver_options)
-            st += st2
-            if fail2 is None and pr2.status in _INFEASIBLE:
-                raise InfeasibleError(msg + " (Certified by the relaxation with the grid norm, which is infeasible; "
-                                      f"{solver} failed on the LMI problem itself.)")
-        raise SolverError(f"the solver {solver} failed on the Theorem 3.6 design (status {pr.status!r}"
-                          f"{'; ' + fail if fail else ''}); try solver='SCS' or norm='grid'.")
-    if pr.status in _INFEASIBLE:
-        raise InfeasibleError(msg)
-    r = np.asarray(rho.value, dtype=float)
-    tv = float(t.value)
+    out = solve_line_bound(prob, con.c, con.D, 1 - c1k, bound.c2, km, norm=norm, n_grid=n_grid, solver=solver,
+                           solver_options=solver_options, infeasible=msg)
+    r, tv, st = out.rho, out.t, out.solve_time
     Dh = con.values(r)
     active = np.abs(Dh) >= (1 - c1k - bound.c2 * tv) * (1 - tol) - tol
-    info.update(solver_status=pr.status)
+    info.update(solver_status=out.status)
     timings = {"build": t_build - t_start, "solve": st, "total": time.perf_counter() - t_start}
     return _result("3.6", structure, experiment, prob, r, tv, bound, ms, con.w, Dh, active,
                    lambda KM: 1 - np.max(c1k) - bound.c2 * KM, st, timings, info)
-
-
-def _fir_solve(prob, Np, models, delta0, c2, km, norm, n_grid, hinf, solver, solver_options, tol, max_iter,
-               oversample, max_memory):
-    """``min J`` s.t. ``||Gamma^T theta_j||_inf <= delta0 - c2 t`` for every model ``theta_j = a + B rho + e t``
-    (and ``t >= ||(1 - Ms)K(rho)||_inf`` if ``km`` is given).
-
-    Returns ``(rho, t, status, seconds, iterations, n_cuts, failure)``.
-    """
-    import cvxpy as cp
-    n = prob.A.shape[1]
-    lines = [2 * np.pi * np.arange(Np // 2 + 1) / Np for _ in models]
-
-    def build(mode, W=None, nrm=norm):
-        rho = cp.Variable(n)
-        t = cp.Variable(nonneg=True)
-        delta = delta0 - c2 * t
-        cons = [] if km is None else _km_constraint(km, rho, t, nrm, n_grid if nrm == "grid" else 256)
-        for j, (a, B, e) in enumerate(models):
-            if mode == "lmi":
-                cons += fir_brl_constraints(a + B @ rho + e * t, delta)[0]
-            else:
-                E = np.exp(-1j * np.outer(W[j], np.arange(Np)))
-                h = E @ a + (E @ B) @ rho + (E @ e) * t
-                cons.append(cp.SOC(delta * np.ones(W[j].size), cp.vstack([cp.real(h), cp.imag(h)]), axis=0))
-        return cp.Problem(_objective(prob, rho), cons), rho, t
-
-    if hinf == "lmi":
-        need = len(models) * fir_lmi_memory_bytes(Np)
-        if solver == "CLARABEL" and need > max_memory:
-            raise SolverError(f"the bounded-real-lemma LMI of the FIR model has size {Np + 1} ({len(models)} of them); "
-                              f"Clarabel would need about {need / 1e9:.1f} GB for its KKT system (limit "
-                              f"{max_memory / 1e9:.1f} GB, `max_memory`). Use hinf='cutting-plane' (the same optimum "
-                              "by second-order cones) or solver='SCS'.")
-        pr, rho, t = build("lmi")
-        sec, fail = _solve(pr, solver, solver_options)
-        if fail is None and pr.status in _OK + _INFEASIBLE:
-            return rho.value, t.value, pr.status, sec, 1, None, None
-        # relaxation: the constraints at the DFT lines only, grid norm; infeasible there => infeasible
-        pr2, _, _ = build("cuts", lines, "grid")
-        sec2, fail2 = _solve(pr2, solver, solver_options)
-        status = "infeasible (relaxation)" if (fail2 is None and pr2.status in _INFEASIBLE) else pr.status
-        return None, None, status, sec + sec2, 1, None, fail or f"status {pr.status!r}"
-    nfft = 1 << int(np.ceil(np.log2(max(int(oversample), 2) * Np)))
-    W = [w.copy() for w in lines]
-    sec = 0.0
-    it = 0
-    while True:
-        it += 1
-        if it > max_iter:
-            return None, None, "not converged", sec, it - 1, [w.size for w in W], \
-                f"the cutting-plane scheme did not converge in {max_iter} iterations"
-        pr, rho, t = build("cuts", W)
-        s, fail = _solve(pr, solver, solver_options)
-        sec += s
-        if fail is not None or pr.status not in _OK + _INFEASIBLE:
-            if norm == "lmi" and km is not None:       # a relaxation can still certify infeasibility
-                pr2, _, _ = build("cuts", W, "grid")
-                s2, fail2 = _solve(pr2, solver, solver_options)
-                sec += s2
-                if fail2 is None and pr2.status in _INFEASIBLE:
-                    return None, None, "infeasible (relaxation)", sec, it, [w.size for w in W], None
-            return None, None, pr.status, sec, it, [w.size for w in W], fail
-        if pr.status in _INFEASIBLE:
-            return None, None, pr.status, sec, it, [w.size for w in W], None
-        r = np.asarray(rho.value, dtype=float)
-        tv = float(t.value) if t.value is not None else 0.0
-        dv = delta0 - c2 * tv
-        added = False
-        for j, (a, B, e) in enumerate(models):
-            new = _violations(a + B @ r + e * tv, dv, nfft, tol)
-            if new.size:
-                W[j] = np.concatenate([W[j], new])
-                added = True
-        if not added:
-            return r, tv, pr.status, sec, it, [w.size for w in W], None
 
 
 def _fir_models(fe, dc, c2=0.0, half_width=0.0):
@@ -1872,33 +1626,37 @@ def _check_fir_args(dc, allowed, hinf, oversample, max_iter):
     _integer(max_iter, "max_iter", low=1)
 
 
-def _fir_finish(theorem, experiment, structure, prob, ms, fe, models, out, bound, delta_fn, info, t_start, t_build,
-                what, solver):
-    r, tv, status, sec, it, cuts, fail = out
-    if status in _INFEASIBLE or status == "infeasible (relaxation)":
-        extra = "" if status in _INFEASIBLE else (" (Certified by a relaxation (the grid norm, the constraints at "
-                                                  "fewer frequencies), which is infeasible; the solver failed on the "
-                                                  "problem itself.)")
-        if info.get("dc") == "data":
-            extra += (" The FIR model (3.31) uses the DC line, which a PRBS excites Np + 1 times less than the "
-                      "others (Phi_r(0) = 1/Np): try dc='robust' (Theorem 3.7) or dc='line1'.")
-        raise InfeasibleError(what(bound) + extra)
-    if r is None or status not in _OK:
-        raise SolverError(f"the solver {solver} failed on the {theorem} design ({fail or status}); try solver='SCS' "
-                          "or hinf='cutting-plane'.")
-    r = np.asarray(r, dtype=float)
-    tv = float(tv) if tv is not None else np.nan
+def _fir_finish(theorem, experiment, structure, prob, ms, fe, models, out, bound, delta_fn, info, t_start, t_build):
+    r, tv, sec = out.rho, out.t, out.solve_time
     thetas = [a + B @ r + e * (0.0 if np.isnan(tv) else tv) for a, B, e in models]
     fir_h = max(fir_hinfnorm(th) for th in thetas)
     kk = np.arange(1, (experiment.period - 1) // 2 + 1)
     w = 2 * np.pi * kk / experiment.period
     Dh = fe.line_values(r)[kk]
     dv = delta_fn(0.0 if np.isnan(tv) else tv)
-    info.update(solver_status=status, iterations=it, thetas=thetas, fir=fe, n_cuts=cuts)
+    info.update(solver_status=out.status, iterations=out.iterations, thetas=thetas, fir=fe, n_cuts=out.n_cuts)
     timings = {"build": t_build - t_start, "solve": sec, "total": time.perf_counter() - t_start}
     return _result(theorem, structure, experiment, prob, r, tv, bound, ms, w, Dh,
                    np.array([fir_h >= dv * (1 - 1e-4) - 1e-6]), delta_fn, sec, timings, info,
                    fir_hinf=float(fir_h))
+
+
+def _fir_solve(prob, Np, models, delta0, c2, km, norm, n_grid, hinf, solver, solver_options, tol, max_iter,
+               oversample, max_memory, infeasible, theorem, dc):
+    """:func:`ddmrc.solve.solve_fir_bound`, refused beforehand when the LMI would not fit in ``max_memory``."""
+    if hinf == "lmi":
+        need = len(models) * fir_lmi_memory_bytes(Np)
+        if solver == "CLARABEL" and need > max_memory:
+            raise SolverError(f"the bounded-real-lemma LMI of the FIR model has size {Np + 1} ({len(models)} of them); "
+                              f"Clarabel would need about {need / 1e9:.1f} GB for its KKT system (limit "
+                              f"{max_memory / 1e9:.1f} GB, `max_memory`). Use hinf='cutting-plane' (the same optimum "
+                              "by second-order cones) or solver='SCS'.")
+    if dc == "data":
+        infeasible += (" The FIR model (3.31) uses the DC line, which a PRBS excites Np + 1 times less than the "
+                       "others (Phi_r(0) = 1/Np): try dc='robust' (Theorem 3.7) or dc='line1'.")
+    return solve_fir_bound(prob, Np, models, delta0, c2, km, norm=norm, n_grid=n_grid, hinf=hinf, solver=solver,
+                           solver_options=solver_options, tol=tol, max_iter=max_iter, oversample=oversample,
+                           infeasible=infeasible, what=f"the {theorem} design")
 
 
 def design_theorem37(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf=1.0, Ms=None, L="1-M", F=None,
@@ -1927,7 +1685,7 @@ def design_theorem37(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf
         value), and ``Phi_r,min`` is taken over the lines ``k != 0``.
     hinf : {"cutting-plane", "lmi"}
         ``"lmi"``: the bounded real lemma on the shift-register realisation of the FIR model
-        (:func:`fir_brl_constraints`), one LMI of size ``Np + 1`` per model (``O(Np^6)`` work for an
+        (:func:`ddmrc.solve.fir_brl_constraints`), one LMI of size ``Np + 1`` per model (``O(Np^6)`` work for an
         interior-point solver).  ``"cutting-plane"`` (default): the same semi-infinite constraint
         ``|Delta-hat(e^{jw})| <= bound`` for all ``w``, imposed at a working set of frequencies (first the
         DFT lines) that grows by the violated local maxima of ``|Delta-hat|`` (found on an
@@ -1987,14 +1745,14 @@ def design_theorem37(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf
                                               f"{bound.c1:.3g} >= 1."))
     models = _fir_models(fe, dc, bound.c2, hw)
     t_build = time.perf_counter()
-    out = _fir_solve(prob, Np, models, 1 - bound.c1, bound.c2, km, norm, n_grid, hinf, solver, solver_options, tol,
-                     max_iter, oversample, max_memory)
     extra = (f" With dc='robust' the DC value is uncertain by +-(c2 t + {hw:.3g}) (A gamma/(1-gamma)^2 w_1), "
              "which the bound must also absorb at w = 0." if dc == "robust" else "")
+    out = _fir_solve(prob, Np, models, 1 - bound.c1, bound.c2, km, norm, n_grid, hinf, solver, solver_options, tol,
+                     max_iter, oversample, max_memory,
+                     _infeasible_msg("||Delta-hat||_inf <= delta_N of Theorem 3.7 (FIR model)", bound, extra),
+                     "3.7", dc)
     return _fir_finish("3.7", experiment, structure, prob, ms, fe, models, out, bound,
-                       lambda KM: 1 - bound.c1 - bound.c2 * KM, info, t_start, t_build,
-                       lambda b: _infeasible_msg("||Delta-hat||_inf <= delta_N of Theorem 3.7 (FIR model)", b, extra),
-                       solver)
+                       lambda KM: 1 - bound.c1 - bound.c2 * KM, info, t_start, t_build)
 
 
 def design_fir_hinf(experiment, M, structure, *, l1, delta_N, Ms=None, L="1-M", F=None, instruments="two-sided",
@@ -2042,30 +1800,8 @@ def design_fir_hinf(experiment, M, structure, *, l1, delta_N, Ms=None, L="1-M", 
     bound = FiniteDataBound("(3.32)", 1 - delta_N, 0.0, {"delta_N": delta_N})
     t_build = time.perf_counter()
     out = _fir_solve(prob, experiment.period, models, delta_N, 0.0, None, "lmi", 256, hinf, solver, solver_options,
-                     tol, max_iter, oversample, max_memory)
+                     tol, max_iter, oversample, max_memory,
+                     f"no controller in the structure satisfies ||Delta-hat||_inf <= {delta_N:.4g} for the FIR model "
+                     "(3.32): reconsider the reference model (T §3.6.1) or delta_N.", "(3.32)", dc)
     return _fir_finish("(3.32)", experiment, structure, prob, ms, fe, models, out, bound, lambda KM: delta_N,
-                       {"dc": dc, "hinf": hinf}, t_start, t_build,
-                       lambda b: (f"no controller in the structure satisfies ||Delta-hat||_inf <= {delta_N:.4g} for "
-                                  "the FIR model (3.32): reconsider the reference model (T §3.6.1) or delta_N."),
-                       solver)
-
-
-def _violations(theta, bound, nfft, tol):
-    """Local maxima of ``|sum_t theta_t e^{-jwt}|`` in ``[0, pi]`` above ``bound (1 + tol)``, refined."""
-    from scipy.optimize import minimize_scalar
-    H = np.abs(np.fft.fft(theta, nfft))[: nfft // 2 + 1]
-    wg = 2 * np.pi * np.arange(H.size) / nfft
-    Hp = np.concatenate([[H[1]], H, [H[-2]]])               # |H| is even about 0 and pi
-    # every local maximum of the grid within 5 % of the bound is refined: near a maximum the grid (>= 16 points per
-    # degree of the trigonometric polynomial) is within (pi/16)^2/2 < 2 % of the true peak (Bernstein on |H|'')
-    cand = np.flatnonzero((Hp[1:-1] >= Hp[:-2]) & (Hp[1:-1] >= Hp[2:]) & (H > 0.95 * bound))
-    out = []
-    k = np.arange(theta.size)
-    for i in cand:
-        lo, hi = wg[max(i - 1, 0)], wg[min(i + 1, H.size - 1)]
-        res = minimize_scalar(lambda x: -abs(np.exp(-1j * x * k) @ theta), bounds=(lo, hi), method="bounded",
-                              options={"xatol": 1e-12})
-        x, v = (res.x, -res.fun) if -res.fun > H[i] else (wg[i], H[i])
-        if v > bound * (1 + tol):
-            out.append(x)
-    return np.asarray(out, dtype=float)
+                       {"dc": dc, "hinf": hinf}, t_start, t_build)

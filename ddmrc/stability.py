@@ -15,11 +15,13 @@ estimate is affine in ``rho``, so each frequency gives one second-order cone.
 :func:`circulant_lmi` gives the equivalent LMI of Theorem 3.5.
 """
 
+import time
+
 import numpy as np
 
-from .exceptions import InputError, InputTypeError
+from .exceptions import InfeasibleError, InputError, InputTypeError, SolverError
 from .signals import windowed_spectrum
-from .solve import StabilityConstraint
+from .solve import SolveOutcome, StabilityConstraint, circulant_lmi_problem, minmax_bound
 from .systems import polyval_q, check_model, check_one_minus, lsim, one_minus, unit_root_multiplicity
 
 __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
@@ -467,13 +469,6 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
     It constrains DC as well, where ``Delta(1) = Ms(1)`` for a structure without integrator, so with
     ``Ms(1) = 1`` and such a structure it is infeasible: compare with the DFT form on the same lines.
     """
-    import time
-
-    import cvxpy as cp
-
-    from .exceptions import InfeasibleError, SolverError
-    from .solve import SolveOutcome
-
     t0 = time.perf_counter()
     solver = solver or "CLARABEL"
     if not experiment.periodic or experiment.closed_loop:
@@ -487,24 +482,17 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
                           f"(limit {max_memory / 1e9:.0f} GB). Use the DFT form (form='dft'), which is equivalent "
                           "(Theorem 3.5), or solver='SCS'.")
     Crr, C0, Cc = circulant_lmi(experiment, structure, Ms=Ms)
-    rho = cp.Variable(structure.n_params)
-    Ce = C0 - sum(rho[i] * Cc[i] for i in range(structure.n_params))
-    Z = cp.bmat([[delta_N ** 2 * (Crr @ Crr), Ce], [Ce.T, np.eye(Np)]])
-    p = cp.Problem(cp.Minimize(cp.sum_squares(problem.A @ rho - problem.b)), [(Z + Z.T) / 2 >> 0])
-    opts = dict(solver_options or {})
-    if solver == "CLARABEL":
-        # Clarabel's chordal decomposition of this dense LMI fails numerically: solve it whole
-        opts.setdefault("chordal_decomposition_enable", False)
-    try:
-        p.solve(solver=solver, **opts)
-    except cp.error.SolverError as e:
-        raise SolverError(f"the SDP solver {solver} failed on the circulant LMI (3.26): {e}") from e
     infeasible = ("no controller satisfies the circulant LMI (3.26), which constrains every DFT line including DC "
                   "(where Delta(1) = Ms(1) for a structure without integrator): reconsider the reference model, or "
                   "use the DFT form (form='dft') with the lines you trust.")
-    if p.status == "infeasible":
-        raise InfeasibleError(infeasible)
-    if p.status == "infeasible_inaccurate":
+    try:
+        r, status = circulant_lmi_problem(problem.A, problem.b, Crr, C0, Cc, delta_N, solver=solver,
+                                          solver_options=solver_options)
+    except InfeasibleError:
+        raise InfeasibleError(infeasible) from None
+    except SolverError as e:
+        if getattr(e, "status", None) != "infeasible_inaccurate":
+            raise
         # no certificate: by Theorem 3.5 the LMI is the DFT constraint (3.16) at every line, so its smallest
         # feasible bound decides
         t = _lmi_bound(experiment, structure, Ms, solver)
@@ -516,22 +504,14 @@ def solve_circulant_lmi(problem, experiment, structure, *, Ms, delta_N, solver=N
                           f"the problem is at best barely feasible.{seen} Try another solver "
                           f"(solver={'SCS' if solver == 'CLARABEL' else 'CLARABEL'!r}), tighter tolerances "
                           "(solver_options, e.g. {'eps_abs': 1e-9, 'eps_rel': 1e-9, 'max_iters': 1_000_000} for "
-                          "SCS), or the DFT form (form='dft').")
-    if rho.value is None or p.status not in ("optimal", "optimal_inaccurate"):
-        raise SolverError(f"the SDP solver {solver} returned status {p.status!r} on the circulant LMI (3.26). Try "
-                          "another solver, tighter tolerances (solver_options), or the DFT form (form='dft').")
-    r = np.asarray(rho.value, dtype=float)
-    if not np.all(np.isfinite(r)):
-        raise SolverError(f"the SDP solver {solver} returned a non-finite solution on the circulant LMI (3.26).")
-    status = "optimal"
-    if p.status == "optimal_inaccurate":
-        status += ", solver accuracy reduced (cvxpy status 'optimal_inaccurate')"
+                          "SCS), or the DFT form (form='dft').") from None
+    if status != "optimal":
+        status = "optimal, solver accuracy reduced (cvxpy status 'optimal_inaccurate')"
     return SolveOutcome(r, status, problem.criterion(r), None, 1, None, time.perf_counter() - t0)
 
 
 def _lmi_bound(experiment, structure, Ms, solver):
     """Smallest max_k |Delta-hat(w_k)| over every DFT line (what the LMI (3.26) bounds), or None on failure."""
-    from .solve import minmax_bound
     try:
         Np = experiment.period
         lines = 2 * np.pi * np.arange(Np // 2 + 1) / Np

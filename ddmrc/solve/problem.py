@@ -27,19 +27,22 @@ import time
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 
+import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 from scipy.linalg import lapack
 
-from .exceptions import InfeasibleError, InputError, SolverError
+from ..exceptions import InfeasibleError, InputError, SolverError
+from .conic import CLARABEL_TIGHT, other_solver, run_conic
+from .minmax import nullspace_param, relaxed_bound, smallest_bound
 
 try:
     from threadpoolctl import threadpool_limits as _threadpool_limits
 except ImportError:                                   # optional: without it the BLAS default is kept
     _threadpool_limits = None
 
-__all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "smallest_bound", "minmax_bound",
-           "solver_tolerance"]
+__all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "solver_tolerance", "blas_limits",
+           "BLAS_THREADS", "RANK_TOL"]
 
 
 @dataclass
@@ -213,12 +216,11 @@ def _nullspace_param(problem):
     """rho = rho_p + N zeta for the equality constraints (``(None, None)`` without them)."""
     if problem.A_eq is None:
         return None, None
+    rho_p, N = nullspace_param(problem.A_eq, problem.b_eq, np.shape(problem.A_eq)[-1])
     Aeq = np.atleast_2d(np.asarray(problem.A_eq, dtype=float))
     beq = np.atleast_1d(np.asarray(problem.b_eq, dtype=float))
-    rho_p, *_ = np.linalg.lstsq(Aeq, beq, rcond=None)
     if np.linalg.norm(Aeq @ rho_p - beq) > 1e-9 * max(1.0, np.linalg.norm(beq)):
         raise InfeasibleError("the equality constraints A_eq rho = b_eq are inconsistent.")
-    N = sla.null_space(Aeq)
     return rho_p, N
 
 
@@ -230,6 +232,18 @@ BLAS_THREADS = 1
 
 
 def blas_limits():
+    """Context manager that runs dense linear algebra on :data:`BLAS_THREADS` BLAS threads.
+
+    Returns
+    -------
+    contextlib.AbstractContextManager
+        ``threadpoolctl.threadpool_limits`` for the BLAS, or a no-op when :data:`BLAS_THREADS` is None or
+        threadpoolctl is not installed.
+
+    Notes
+    -----
+    Not in T: a speed setting of :func:`solve_problem` (see :data:`BLAS_THREADS`).
+    """
     if BLAS_THREADS is None or _threadpool_limits is None:
         return nullcontext()
     return _threadpool_limits(limits=BLAS_THREADS, user_api="blas")
@@ -312,16 +326,6 @@ def _ls_factor(A, b, rcond_min=1e-6):
     return x, R, float(r @ r)
 
 
-# Tighter than Clarabel's defaults (1e-8): the active-set problems are small, and the tighter gap
-# puts the active constraints within ~1e-9 of their bound, so that they are recognised as active.
-_OPTS = {"CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8}}
-
-
-def _other(solver):
-    """A conic solver to try instead of ``solver``."""
-    return "SCS" if str(solver).upper() == "CLARABEL" else "CLARABEL"
-
-
 def solver_tolerance(solver=None, solver_options=None):
     """Relative accuracy to which a conic solver meets the stability constraints.
 
@@ -361,18 +365,13 @@ def _socp_z(g, H, bound, n, solver, options=None):
 
     Returns ``(z, status, lam)`` with ``lam`` the multipliers of the cones (None if unavailable).
     """
-    import cvxpy as cp
-
     z = cp.Variable(n)
     re = np.real(g) - np.real(H) @ z
     im = np.imag(g) - np.imag(H) @ z
     cons = [cp.SOC(bound, cp.vstack([re, im]), axis=0)]
     prob = cp.Problem(cp.Minimize(cp.sum_squares(z)), cons)
-    try:
-        prob.solve(solver=solver, **{**_OPTS.get(solver, {}), **(options or {})})
-    except cp.error.SolverError as e:
-        raise SolverError(f"the conic solver {solver} failed on the stability-constrained problem ({e}). "
-                          f"Try another solver (solver={_other(solver)!r}), or rescale the data.") from e
+    opts = {**(CLARABEL_TIGHT if solver == "CLARABEL" else {}), **(options or {})}
+    run_conic(prob, solver, opts, what="the stability-constrained problem")
     lam = None
     try:
         dv = cons[0].dual_value
@@ -560,14 +559,14 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch,
                 best = ""
         if status == "infeasible_inaccurate":
             # no certificate: decide from the smallest bound the working set allows (a relaxation, always feasible)
-            t = _relaxed_bound(g_all[W] / bound[W], rows(W) / bound[W, None], solver)
+            t = relaxed_bound(g_all[W] / bound[W], rows(W) / bound[W, None], solver)
             if t is None or t <= 1 + 10 * tol:
                 raise SolverError(
                     f"the conic solver {solver} returned status 'infeasible_inaccurate' on the stability-constrained "
                     f"problem {constraint.description} (|Delta-hat(w_k)| <= {bound.min():.4g} at {c.size} "
                     "frequencies): it found the constraints infeasible only to reduced accuracy, which is no "
                     f"certificate, and the problem is at best barely feasible.{best} Try another solver "
-                    f"(solver={_other(solver)!r}) or tighter tolerances (solver_options, e.g. "
+                    f"(solver={other_solver(solver)!r}) or tighter tolerances (solver_options, e.g. "
                     "{'eps_abs': 1e-9, 'eps_rel': 1e-9} for SCS), or method='direct'; if it is infeasible, "
                     "reconsider the reference model (or Ms) as in T §3.6.1, the controller structure, or delta_N.")
         raise InfeasibleError(
@@ -577,17 +576,17 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch,
             "reconsider the reference model (or Ms) as in T §3.6.1, the controller structure, or delta_N.")
     if z is None or status not in ("optimal", "optimal_inaccurate"):
         raise SolverError(f"the conic solver {solver} returned status {status!r} on the stability-constrained "
-                          f"problem; try solver={_other(solver)!r}, method='direct', or rescale the data.")
+                          f"problem; try solver={other_solver(solver)!r}, method='direct', or rescale the data.")
     x = x_ls + sla.solve_triangular(R, z, check_finite=False)
     rho = x if Nsp is None else rho_p + Nsp @ x
     if not np.all(np.isfinite(rho)):
         raise SolverError(f"the conic solver {solver} returned a non-finite solution (status {status!r}); try "
-                          f"solver={_other(solver)!r} or method='direct'.")
+                          f"solver={other_solver(solver)!r} or method='direct'.")
     v = np.abs(c - D @ rho) - bound
     if np.max(v) > 10 * tol * bound.max():
         raise SolverError(f"the solver's answer violates the stability constraints by {np.max(v):.3g} (status "
-                          f"{status!r}); try tighter solver tolerances (solver_options), solver={_other(solver)!r} "
-                          "or method='direct'.")
+                          f"{status!r}); try tighter solver tolerances (solver_options), "
+                          f"solver={other_solver(solver)!r} or method='direct'.")
     active = v > -tol * bound
     if not active.any() and np.any(np.abs(g_all) - bound > tol * bound):
         # the least-squares optimum violates the constraints, so the constrained optimum lies on the boundary:
@@ -599,116 +598,3 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch,
     if inaccurate:   # feasibility was checked above at every frequency; optimality only to the solver's accuracy
         status += ", solver accuracy reduced (cvxpy status 'optimal_inaccurate')"
     return SolveOutcome(rho, status, problem.criterion(rho), active, it, W, time.perf_counter() - t0, lam)
-
-
-def _relaxed_bound(g, H, solver):
-    """``min_z max_k |g_k - H_k z|`` (None if the solver fails): above 1, ``|g_k - H_k z| <= 1`` is infeasible."""
-    try:
-        t, _ = minmax_bound(g, H, solver=solver)
-    except Exception:  # noqa: BLE001 - a failed diagnosis leaves the question open, reported as such
-        return None
-    return t
-
-
-def smallest_bound(constraint, solver=None):
-    """The smallest ``t`` such that some ``rho`` gives ``|c_k - D_k rho| <= t`` at every frequency.
-
-    ``min_rho max_k |Delta-hat(w_k, rho)|``: the smallest ``delta_N`` for which the stability
-    constraint is feasible on these data (one SOCP, :func:`minmax_bound`).
-
-    Parameters
-    ----------
-    constraint : StabilityConstraint
-        The constraint data (its ``bound`` is not used).
-    solver : str, optional
-        cvxpy solver name, default ``"CLARABEL"``.
-
-    Returns
-    -------
-    t : float
-        The smallest feasible bound.
-    rho : ndarray
-        A minimiser.
-
-    Notes
-    -----
-    Tells whether (3.10) or (3.16) is feasible for a given ``delta_N`` (it is iff ``t <= delta_N``),
-    the question behind an :class:`~ddmrc.exceptions.InfeasibleError` (T §3.6.1).
-    """
-    return minmax_bound(constraint.c, constraint.D, solver=solver)
-
-
-def minmax_bound(c, D, A_eq=None, b_eq=None, solver=None):
-    """``min_rho max_k |c_k - D_k rho|`` subject to ``A_eq rho = b_eq`` (one SOCP via cvxpy).
-
-    The equality is eliminated first (``rho = rho_p + N z`` with ``N`` a basis of the null space of
-    ``A_eq``), and the columns are scaled to unit norm: both keep the conic solver well conditioned for
-    long filters.
-
-    Parameters
-    ----------
-    c : array_like of complex, shape (n_freq,)
-        Affine part.
-    D : array_like of complex, shape (n_freq, n_params)
-        Linear part.
-    A_eq, b_eq : array_like, optional
-        Equality constraints.
-    solver : str, optional
-        cvxpy solver name, default ``"CLARABEL"``.
-
-    Returns
-    -------
-    t : float
-        The minimum.
-    rho : ndarray
-        A minimiser.
-
-    Raises
-    ------
-    InputError
-        If the equalities are inconsistent.
-    SolverError
-        If the conic solver fails.
-
-    Notes
-    -----
-    The validation problem (4.5) of T §4.3, ``gamma-hat = min gamma`` subject to
-    ``delta-hat(rho) <= gamma``, and :func:`smallest_bound`.
-    """
-    import cvxpy as cp
-    from scipy.linalg import null_space
-
-    c = np.asarray(c, dtype=complex)
-    D = np.atleast_2d(np.asarray(D, dtype=complex))
-    n = D.shape[1]
-    if A_eq is not None:
-        A = np.atleast_2d(np.asarray(A_eq, dtype=float))
-        b = np.atleast_1d(np.asarray(b_eq, dtype=float))
-        rho_p = np.linalg.lstsq(A, b, rcond=None)[0]
-        if not np.allclose(A @ rho_p, b, atol=1e-9 * max(1.0, np.abs(b).max())):
-            raise InputError("the DC conditions on X cannot be met by this structure (A_eq rho = b_eq is "
-                             "inconsistent).")
-        Nz = null_space(A)
-    else:
-        rho_p, Nz = np.zeros(n), np.eye(n)
-    c1 = c - D @ rho_p
-    D1 = D @ Nz
-    scale = np.linalg.norm(D1, axis=0)
-    scale[scale == 0] = 1.0
-    D1 = D1 / scale
-    if D1.shape[1] == 0:
-        return float(np.abs(c1).max()), rho_p
-    z = cp.Variable(D1.shape[1])
-    t = cp.Variable()
-    re = np.real(c1) - np.real(D1) @ z
-    im = np.imag(c1) - np.imag(D1) @ z
-    prob = cp.Problem(cp.Minimize(t), [cp.SOC(cp.hstack([t] * c.size), cp.vstack([re, im]), axis=0)])
-    try:
-        prob.solve(solver=solver or "CLARABEL")
-    except cp.error.SolverError as e:
-        raise SolverError(f"the conic solver failed on min max |Delta-hat| ({e}). Try solver='SCS', or fewer "
-                          "parameters in X.") from e
-    if t.value is None or prob.status not in ("optimal", "optimal_inaccurate"):
-        raise SolverError(f"the conic solver returned status {prob.status!r} on min max |Delta-hat|. Try "
-                          "solver='SCS', or fewer parameters in X.")
-    return float(t.value), rho_p + Nz @ (np.asarray(z.value, dtype=float) / scale)

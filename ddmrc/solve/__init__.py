@@ -1,0 +1,50 @@
+"""The solver layer of ddmrc: every convex problem is solved here, and only here is cvxpy imported.
+
+* :mod:`~ddmrc.solve.problem`: the least-squares criterion (:class:`LinearProblem`) with second-order-cone
+  stability constraints (:class:`StabilityConstraint`, T (3.10), (3.16)), solved in closed form or by an
+  exact active set of frequencies (:func:`solve_problem`);
+* :mod:`~ddmrc.solve.minmax`: ``min_rho max_k |c_k - D_k rho|`` (T (4.5), :func:`minmax_bound`) and the
+  elimination of equalities (:func:`nullspace_param`);
+* :mod:`~ddmrc.solve.lmi`: the bounded real lemma, the FIR model's LMI (3.32) and the circulant LMI (3.26);
+* :mod:`~ddmrc.solve.cuts`: the finite-data designs of T §3.5 (line bounds, FIR bounds by cutting planes);
+* :mod:`~ddmrc.solve.conic`: the one place where a solver is called and its status becomes an answer,
+  an :class:`~ddmrc.InfeasibleError` or a :class:`~ddmrc.SolverError`.
+
+Every public name of the submodules is importable from here (``from ddmrc.solve import solve_problem``).
+Setting a re-exported setting here sets it where it is used (``ddmrc.solve.BLAS_THREADS = None``).
+This package knows nothing about control.
+"""
+
+import sys
+import types
+
+from . import conic, cuts, lmi, minmax, problem
+from .conic import check_status, run_conic, solve_conic
+from .cuts import BoundOutcome, fir_violations, solve_fir_bound, solve_line_bound
+from .lmi import brl_constraints, circulant_lmi_problem, fir_brl_constraints, norm_constraints
+from .minmax import minmax_bound, nullspace_param, relaxed_bound, smallest_bound
+from .problem import (BLAS_THREADS, RANK_TOL, LinearProblem, SolveOutcome, StabilityConstraint, blas_limits,
+                      solve_problem, solver_tolerance)
+
+__all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "smallest_bound", "minmax_bound",
+           "solver_tolerance", "blas_limits", "BLAS_THREADS", "RANK_TOL", "nullspace_param", "relaxed_bound",
+           "run_conic", "check_status", "solve_conic", "brl_constraints", "fir_brl_constraints", "norm_constraints",
+           "circulant_lmi_problem", "BoundOutcome", "solve_line_bound", "solve_fir_bound", "fir_violations",
+           "conic", "cuts", "lmi", "minmax", "problem"]
+
+# Names whose home is a submodule but that code outside sets on the package: a setting (BLAS_THREADS) and the
+# working-set SOCP that tests replace to simulate a solver's answers (``monkeypatch.setattr(solve, "_socp_z", f)``).
+_HOME = {"BLAS_THREADS": problem, "RANK_TOL": problem, "_socp_z": problem}
+globals().update({name: getattr(home, name) for name, home in _HOME.items()})
+
+
+class _Package(types.ModuleType):
+    """The package module: setting a name of ``_HOME`` sets it in its home module as well."""
+
+    def __setattr__(self, name, value):
+        if name in _HOME:
+            setattr(_HOME[name], name, value)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
