@@ -18,25 +18,23 @@ from .experiments import closed_loop_experiment, open_loop_experiment
 from .linear import LinearPlant, LTIFilter, StateSpaceFilter, step_filter
 from .simulate import LoopRun, closed_loop, open_loop
 
-# Public name -> the submodule that defines it (loaded on first use).
-_NAMES = {"TorsionalPlant": "torsional", "TorsionalParameters": "torsional", "PyBulletPlant": "pybullet_base"}
-# Submodules reachable as attributes, loaded on first use.
-_MODULES = ("fammdd", "fammdd_diagrams", "torsional", "pybullet_base")
+# Loaded on first use: name -> (submodule, attribute of it, or None for the submodule itself).
+_LAZY = {"fammdd": ("fammdd", None), "fammdd_diagrams": ("fammdd_diagrams", None),
+         "torsional": ("torsional", None), "pybullet_base": ("pybullet_base", None),
+         "TorsionalPlant": ("torsional", "TorsionalPlant"), "TorsionalParameters": ("torsional", "TorsionalParameters"),
+         "PyBulletPlant": ("pybullet_base", "PyBulletPlant")}
 
 __all__ = ["LinearPlant", "LTIFilter", "StateSpaceFilter", "step_filter", "open_loop_experiment",
            "closed_loop_experiment", "closed_loop", "open_loop", "LoopRun", "benchmarks", "simulate", "fammdd",
-           "fammdd_diagrams", "torsional",
-           "pybullet_base", "TorsionalPlant", "TorsionalParameters", "PyBulletPlant"]
+           "fammdd_diagrams", "torsional", "pybullet_base", "TorsionalPlant", "TorsionalParameters", "PyBulletPlant"]
 
 
 def __getattr__(name):
-    if name in _NAMES:
-        value = getattr(importlib.import_module(f".{_NAMES[name]}", __name__), name)
-    elif name in _MODULES:
-        value = importlib.import_module(f".{name}", __name__)
-    else:
+    if name not in _LAZY:
         raise AttributeError(f"module 'ddmrc.plants' has no attribute {name!r}")
-    globals()[name] = value
+    module, attribute = _LAZY[name]
+    value = importlib.import_module(f".{module}", __name__)
+    globals()[name] = value = value if attribute is None else getattr(value, attribute)
     return value
 
 

@@ -19,10 +19,11 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from .. import montecarlo
 from ..exceptions import InputError
 from ..montecarlo import rng
 
-__all__ = ["PyBulletPlant", "BoundClient", "pybullet", "quiet"]
+__all__ = ["PyBulletPlant", "BoundClient", "pybullet", "quiet", "cached_run"]
 
 #: How to install the optional dependency of the robot plants.
 INSTALL_HINT = "pip install ddmrc[robots]"
@@ -93,6 +94,39 @@ def pybullet():
             raise ImportError(f"the PyBullet plants need pybullet, an optional dependency of ddmrc: "
                               f"`{INSTALL_HINT}` (or `pip install pybullet`).") from err
     return sys.modules["pybullet"]
+
+
+def cached_run(fn, args, memory, location):
+    """``fn(*args)``, through a ``joblib.Memory`` cache: the experiments of the PyBullet plants.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function of plain (hashable) arguments: a simulated run.
+    args : tuple
+        Its arguments; with the version hash of the model's code among them, they are the cache key.
+    memory : bool, str or joblib.Memory
+        ``True``: cache in ``location()``; a path: cache there; a ``joblib.Memory``: that one; ``False``
+        or None: no cache.
+    location : callable
+        Returns the default folder (called only for ``memory=True``).
+
+    Returns
+    -------
+    object
+        What ``fn`` returns (from the cache when the run was made before).
+
+    Notes
+    -----
+    Not in T: the simulated experiments of T §2.5 and §3.6.3 take minutes; :func:`ddmrc.montecarlo.memory`.
+    """
+    if memory is False or memory is None:
+        return fn(*args)
+    if memory is True:
+        memory = montecarlo.memory(location())
+    elif isinstance(memory, str):
+        memory = montecarlo.memory(memory)
+    return memory.cache(fn)(*args)
 
 
 class BoundClient:
@@ -190,6 +224,13 @@ class PyBulletPlant:
 
     def __del__(self):
         self.close()
+
+    # pickling (joblib workers): the arguments of the plant, and a new PyBullet world on the other side
+    def __getstate__(self):
+        return self._init_kwargs()
+
+    def __setstate__(self, state):
+        self.__init__(**state)
 
     def reset(self, seed=None, **pose):
         """Rebuild the world at rest, start a new random stream, return the first measurement.

@@ -107,7 +107,7 @@ from ..exceptions import InputError
 from ..systems import qcoeffs, qtf
 from . import experiments, linear, pybullet_base, simulate
 from .linear import LTIFilter
-from .pybullet_base import PyBulletPlant
+from .pybullet_base import PyBulletPlant, cached_run
 
 __all__ = ["TorsionalParameters", "TorsionalPlant", "open_loop_run", "loop_run", "remove_drift", "bounded",
            "cache_location", "MODEL_VERSION"]
@@ -317,12 +317,8 @@ class TorsionalPlant(PyBulletPlant):
     def __repr__(self):
         return f"TorsionalPlant(Ts={self.Ts}, substeps={self.substeps}, params={self.params})"
 
-    # pickling (joblib workers): rebuild the PyBullet world on the other side
-    def __getstate__(self):
-        return {"params": asdict(self.params), "Ts": self.Ts, "substeps": self.substeps}
-
-    def __setstate__(self, state):
-        self.__init__(TorsionalParameters(**state["params"]), Ts=state["Ts"], substeps=state["substeps"])
+    def _init_kwargs(self):
+        return {"params": self.params, "Ts": self.Ts, "substeps": self.substeps}
 
     # --- the world ---------------------------------------------------------------------------
     def _build(self):
@@ -391,21 +387,6 @@ class TorsionalPlant(PyBulletPlant):
                                     forces=self._friction)
 
     # --- plant protocol ----------------------------------------------------------------------
-    def reset(self, seed=None):
-        """Discs at rest at angle 0, a new disturbance stream.
-
-        Parameters
-        ----------
-        seed : int, numpy.random.Generator or None
-            Seed of the torque disturbance.
-
-        Returns
-        -------
-        float
-            The first measurement ``y(0)`` (deg).
-        """
-        return super().reset(seed)
-
     def _start(self):
         self._theta = [0.0, 0.0, 0.0]
         self._omega = [0.0, 0.0, 0.0]
@@ -418,26 +399,6 @@ class TorsionalPlant(PyBulletPlant):
             q = 360.0 / n
             th = math.floor(th / q + 0.5) * q
         return th
-
-    def step(self, u):
-        """Apply the amplifier command ``u`` (V) for one sample; return the encoder angle ``y(t+1)`` (deg).
-
-        Parameters
-        ----------
-        u : float
-            Amplifier command (V), saturated at ``u_max``.
-
-        Returns
-        -------
-        float
-            The quantised angle of the top disc (deg).
-
-        Raises
-        ------
-        InputError
-            If ``u`` is not finite.
-        """
-        return super().step(u)
 
     def _advance(self, u):
         pb = self._client.pb
@@ -573,14 +534,6 @@ def cache_location(start=None):
     return str(montecarlo.cache_dir("torsional", start))
 
 
-def _memory(memory):
-    if memory is True:
-        return montecarlo.memory(cache_location())
-    if isinstance(memory, str):
-        return montecarlo.memory(memory)
-    return memory
-
-
 def _seed_key(seed):
     """A seed as plain numbers (hashable by joblib): ``(entropy, spawn_key)`` of its SeedSequence."""
     if isinstance(seed, np.random.Generator):
@@ -640,9 +593,7 @@ def open_loop_run(r, *, period, params=None, seed=0, warmup_periods=0, Ts=0.06, 
     """
     args = (_params(params), np.asarray(r, dtype=float), int(period), int(warmup_periods), _seed_key(seed),
             float(Ts), MODEL_VERSION)
-    if memory is False or memory is None:
-        return _open_loop(*args)
-    return _memory(memory).cache(_open_loop)(*args)
+    return cached_run(_open_loop, args, memory, cache_location)
 
 
 def _loop(params, num, den, reference, seed, Ts, limit, version):
@@ -695,9 +646,7 @@ def loop_run(controller, reference, *, params=None, seed=0, Ts=0.06, limit=1000.
     num, den = qcoeffs(controller)
     args = (_params(params), num, den, np.asarray(reference, dtype=float), _seed_key(seed), float(Ts),
             float(limit), MODEL_VERSION)
-    if memory is False or memory is None:
-        return _loop(*args)
-    return _memory(memory).cache(_loop)(*args)
+    return cached_run(_loop, args, memory, cache_location)
 
 
 def remove_drift(y, period):

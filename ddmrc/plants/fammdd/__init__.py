@@ -105,6 +105,7 @@ from .controllers import (
     stabilises_linearization,
     tustin,
 )
+from .design import loop_shaping, reconstruct, sensitivity_peak
 from .experiments import (
     MODEL_VERSION,
     RobotCheck,
@@ -125,4 +126,4 @@ __all__ = ["FammddParameters", "FammddRobot", "wrist_distance", "ltilde_of_dista
            "linkage_mass_matrix", "tustin", "initial_controller", "ltilde_controller", "linearized", "linearized_ss",
            "frequency_response", "closed_loop_poles", "stabilises_linearization", "reference_frequency",
            "reference_signal", "tuning_experiment", "robot_check", "RobotCheck", "tracking_run", "cache_location",
-           "MODEL_VERSION"]
+           "MODEL_VERSION", "reconstruct", "loop_shaping", "sensitivity_peak"]

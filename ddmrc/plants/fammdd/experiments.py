@@ -16,14 +16,13 @@ from dataclasses import asdict, dataclass
 import control
 import numpy as np
 
-from ... import montecarlo
 from ...data import Experiment
 from ...exceptions import InputError
 from ...montecarlo import cache_dir
 from ...signals import prbs
 from ...systems import as_tf, qcoeffs
 from ..linear import LTIFilter, StateSpaceFilter
-from ..pybullet_base import PyBulletPlant
+from ..pybullet_base import PyBulletPlant, cached_run
 from ..simulate import closed_loop
 from .controllers import ltilde_controller, tustin
 from .kinematics import five_bar, linkage_mass_matrix
@@ -189,14 +188,6 @@ def _simulate(params, ltilde, spec, nbits, periods, amplitude, ref_amplitude, re
     return Experiment(r_all[nw:], y[nw:], u1=u1[nw:], Ts=P.Ts, period=Np, info=info)
 
 
-def _memory(memory):
-    if memory is True:
-        return montecarlo.memory(cache_location())
-    if isinstance(memory, str):
-        return montecarlo.memory(memory)
-    return memory
-
-
 def tuning_experiment(controller, *, periods=150, nbits=12, amplitude=0.24, reference_amplitude=0.6,
                       reference_target=0.25, params=None, ltilde=None, seed=0, warmup_periods=2, memory=True):
     """The closed-loop experiment of T §2.5 (Fig. 2.8) on the robot, cached.
@@ -259,9 +250,7 @@ def tuning_experiment(controller, *, periods=150, nbits=12, amplitude=0.24, refe
     lt = P.nominal_ltilde if ltilde is None else float(ltilde)
     args = (asdict(P), lt, spec, int(nbits), int(periods), float(amplitude), float(reference_amplitude),
             float(reference_target), None if seed is None else int(seed), int(warmup_periods), MODEL_VERSION)
-    if memory is False or memory is None:
-        return _simulate(*args)
-    return _memory(memory).cache(_simulate)(*args)
+    return cached_run(_simulate, args, memory, cache_location)
 
 
 @dataclass
@@ -346,9 +335,7 @@ def robot_check(controller, *, seconds=12.0, params=None, ltilde=None, amplitude
     lt = P.nominal_ltilde if ltilde is None else float(ltilde)
     args = (asdict(P), lt, spec, float(seconds), float(amplitude), float(reference_amplitude), int(seed),
             float(bound), MODEL_VERSION)
-    if memory is False or memory is None:
-        return _check(*args)
-    return _memory(memory).cache(_check)(*args)
+    return cached_run(_check, args, memory, cache_location)
 
 
 def _check(params, ltilde, spec, seconds, amplitude, ref_amplitude, seed, bound, version):
@@ -423,9 +410,7 @@ def tracking_run(controller, *, seconds=1.0, params=None, ltilde=None, reference
     lt = P.nominal_ltilde if ltilde is None else float(ltilde)
     args = (asdict(P), lt, spec, float(seconds), float(reference_amplitude), int(periods), float(amplitude),
             int(seed), MODEL_VERSION)
-    if memory is False or memory is None:
-        return _tracking(*args)
-    return _memory(memory).cache(_tracking)(*args)
+    return cached_run(_tracking, args, memory, cache_location)
 
 
 def _tracking(params, ltilde, spec, seconds, ref_amplitude, periods, amplitude, seed, version):

@@ -5,7 +5,7 @@ The structure of the model and the sources of its parameters are in the docstrin
 """
 
 import math
-from dataclasses import asdict, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -73,11 +73,8 @@ class FammddRobot(PyBulletPlant):
     def __repr__(self):
         return f"FammddRobot(ltilde={self.ltilde_ref}, params={self.params})"
 
-    def __getstate__(self):
-        return {"params": asdict(self.params), "ltilde": self.ltilde_ref, "record": self.record}
-
-    def __setstate__(self, state):
-        self.__init__(FammddParameters(**state["params"]), ltilde=state["ltilde"], record=state["record"])
+    def _init_kwargs(self):
+        return {"params": self.params, "ltilde": self.ltilde_ref, "record": self.record}
 
     # --- the world ---------------------------------------------------------------------------
     def _build(self, alpha0):
@@ -188,26 +185,6 @@ class FammddRobot(PyBulletPlant):
         if self.record:
             self.ltilde_log.append(lt)
         return alpha
-
-    def step(self, u):
-        """Apply ``u_k1 = u`` for one sample (zero-order hold); return the measured ``alpha(t+1)`` (rad).
-
-        Parameters
-        ----------
-        u : float
-            Controller output ``u_k1`` (saturated at ``u_max``).
-
-        Returns
-        -------
-        float
-            The measured ``alpha(t+1)`` (rad): encoder quantisation and noise included.
-
-        Raises
-        ------
-        InputError
-            If ``u`` is not finite.
-        """
-        return super().step(u)
 
     def _advance(self, u):
         pb = self._client.pb
