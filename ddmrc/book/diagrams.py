@@ -41,7 +41,6 @@ __all__ = [
     "stability_test_open_loop",
     "stability_test_closed_loop",
     "FIGURES",
-    "DiagramFigure",
     "Sketch",
 ]
 
@@ -69,7 +68,8 @@ class DiagramFigure(Figure):
     Notes
     -----
     Not in T: the canvas of the block diagrams (T Fig. 2.1-2.4, 3.1, 4.1, 4.2) and of
-    :mod:`ddmrc.book.fammdd_diagrams` (T Fig. 2.6-2.8).
+    :mod:`ddmrc.book.fammdd_diagrams` (T Fig. 2.6-2.8). Public for those two modules but not in ``__all__``:
+    as a matplotlib ``Figure`` it would bring matplotlib's own docstrings onto the API page.
     """
 
     def __init__(self):
