@@ -62,8 +62,10 @@ import numpy as np
 
 from .data import Experiment
 from .exceptions import InfeasibleError, InputError, InputTypeError, SolverError
-from .stability import periodic_constraint
+from .plotting import new_axes, thesis_context
+from .results import TuningResult
 from .solve import brl_constraints, fir_brl_constraints, solve_fir_bound, solve_line_bound  # noqa: F401 (re-exported)
+from .stability import periodic_constraint
 from .structures import Structure
 from .systems import check_model, hinfnorm, one_minus, polymul
 
@@ -1379,20 +1381,34 @@ def decay_fit(d, *, Np=None, objective="grid", gamma=None, noise_std=None, z=Non
 # the convex designs
 # --------------------------------------------------------------------------------------------
 
-@dataclass
-class BoundDesign:
-    """Result of :func:`design_theorem36`, :func:`design_theorem37` or :func:`design_fir_hinf`.
+@dataclass(repr=False)
+class BoundDesign(TuningResult):
+    """Result of :func:`design_theorem36`, :func:`design_theorem37` or :func:`design_fir_hinf`: a :class:`TuningResult`.
+
+    The fields of :class:`~ddmrc.results.TuningResult` with their meaning in these designs, and four more.
 
     Attributes
     ----------
-    rho : ndarray
-        Controller parameters.
-    controller : control.TransferFunction
-        ``K(rho)``.
-    status : str
-        ``"optimal"`` or ``"optimal (constraints active)"``.
+    rho, controller, status, solve_time, structure, timings
+        As in :class:`~ddmrc.results.TuningResult`.
     criterion : float
         Correlation criterion ``J_{N,l1}(rho)`` (2.31).
+    delta_hat : float
+        ``max_k |Delta-hat(e^{j w_k})|`` at the constraint lines.
+    active : ndarray of bool
+        Theorem 3.6: which constraint lines bind.  Theorem 3.7 and (3.32): one entry, whether the H-infinity
+        constraint on the FIR model binds.
+    frequencies : ndarray
+        Constraint lines (rad/sample).
+    Delta_hat : ndarray
+        ``Delta-hat(e^{j w_k})`` at those lines.
+    delta_N : float
+        ``1 - c1 - c2 KM_inf``: the bound at the solution (for Theorem 3.6 at the lines with the
+        largest grid term).
+    method : str
+        ``"Theorem 3.6"``, ``"Theorem 3.7"`` or ``"(3.32)"``.
+    info : dict
+        Design details (lines, ``Phi_r,min``, DC handling, FIR coefficients, ...).
     theorem : str
         ``"3.6"``, ``"3.7"`` or ``"(3.32)"``.
     bound : FiniteDataBound
@@ -1402,23 +1418,8 @@ class BoundDesign:
         otherwise any feasible value is optimal and ``KM_inf`` is the one to read).
     KM_inf : float
         ``||(1 - Ms)K(rho)||_inf`` computed on a refined grid.
-    delta_N : float
-        ``1 - c1 - c2 KM_inf``: the bound at the solution (for Theorem 3.6 at the lines with the
-        largest grid term).
-    delta_hat : float
-        ``max_k |Delta-hat(e^{j w_k})|`` at the constraint lines.
     fir_hinf : float or None
-        ``||Delta-hat||_inf`` of the FIR model(s) (Theorem 3.7).
-    frequencies : ndarray
-        Constraint lines (rad/sample).
-    Delta_hat : ndarray
-        ``Delta-hat(e^{j w_k})`` at those lines.
-    solve_time : float
-        Seconds in the solver(s).
-    timings : dict
-        Seconds per stage.
-    info : dict
-        Design details (lines, ``Phi_r,min``, DC handling, FIR coefficients, ...).
+        ``||Delta-hat||_inf`` of the FIR model(s) (Theorem 3.7, (3.32)).
 
     Notes
     -----
@@ -1427,22 +1428,11 @@ class BoundDesign:
     enforced.
     """
 
-    rho: np.ndarray
-    controller: object
-    status: str
-    criterion: float
-    theorem: str
-    bound: FiniteDataBound
-    t: float
-    KM_inf: float
-    delta_N: float
-    delta_hat: float
+    theorem: str = ""
+    bound: FiniteDataBound = None
+    t: float = float("nan")
+    KM_inf: float = float("nan")
     fir_hinf: float = None
-    frequencies: np.ndarray = None
-    Delta_hat: np.ndarray = None
-    solve_time: float = 0.0
-    timings: dict = field(default_factory=dict)
-    info: dict = field(default_factory=dict, repr=False)
 
     def __repr__(self):
         rho = np.array2string(np.asarray(self.rho), precision=4, threshold=8)
@@ -1450,6 +1440,50 @@ class BoundDesign:
         return (f"BoundDesign(Theorem {self.theorem}: rho={rho}, delta_N={self.delta_N:.4g}, "
                 f"delta_hat={self.delta_hat:.4g}{f}, ||(1-M)K||_inf={self.KM_inf:.4g}, status={self.status!r})")
 
+    def plot(self, ax=None, Ts=None):
+        """Plot ``|Delta-hat|`` against the bound the design enforced.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw; a new figure if None.
+        Ts : float, optional
+            Sampling time for the frequency axis in rad/s; by default the controller's ``dt``.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes.
+
+        Notes
+        -----
+        Theorem 3.6: ``|Delta-hat(e^{j w_k})|`` at the lines against ``1 - c1_k - c2 t`` (active lines
+        circled).  Theorem 3.7 and (3.32): the FIR model(s) ``|Gamma^T theta-hat|`` (3.31) at every frequency,
+        the estimate at the lines, and ``delta_N``.
+        """
+        with thesis_context():
+            ax = new_axes(ax, figsize=(6, 3.2))
+            Ts = Ts if Ts is not None else (getattr(self.controller, "dt", 1.0) or 1.0)
+            w = self.frequencies / Ts
+            mag = np.abs(self.Delta_hat)
+            if self.theorem == "3.6":
+                ax.semilogx(w, mag, "k.-", ms=3, lw=0.8, label=r"$|\hat\Delta(e^{j\omega_k})|$")
+                ax.semilogx(w, 1 - self.info["c1_lines"] - self.bound.c2 * self.t, color="0.5", ls="--",
+                            label="bound of Theorem 3.6")
+                if self.active is not None and self.active.any():
+                    ax.plot(w[self.active], mag[self.active], "o", mfc="none", ms=7, color="k", label="active")
+            else:
+                nfft = 1 << 14
+                wf = 2 * np.pi * np.arange(1, nfft // 2 + 1) / nfft
+                for j, th in enumerate(self.info.get("thetas", [])):
+                    ax.semilogx(wf / Ts, np.abs(np.fft.fft(th, nfft))[1: nfft // 2 + 1], "k-", lw=0.8,
+                                alpha=1.0 if j == 0 else 0.5, label="FIR model (3.31)" if j == 0 else None)
+                ax.semilogx(w, mag, "k.", ms=3, label=r"$|\hat\Delta(e^{j\omega_k})|$ at the lines")
+                ax.axhline(self.delta_N, color="0.5", ls="--", label=r"$\delta_N$")
+            ax.set_xlabel("frequency [rad/s]")
+            ax.set_ylabel("magnitude")
+            ax.legend(frameon=False)
+        return ax
 
 
 def _infeasible_msg(what, bound, extra=""):
@@ -1492,9 +1526,11 @@ def _result(theorem, structure, experiment, prob, rho, t, bound, ms, w, Dh, acti
     KM = km_hinfnorm(structure, ms, rho)
     status = "optimal (constraints active)" if np.any(active) else "optimal"
     return BoundDesign(rho=rho, controller=structure.controller(rho, experiment.Ts), status=status,
-                       criterion=prob.criterion(rho), theorem=theorem, bound=bound, t=float(t), KM_inf=float(KM),
-                       delta_N=float(delta_N_fn(KM)), delta_hat=float(np.max(np.abs(Dh))), fir_hinf=fir_hinf,
-                       frequencies=w, Delta_hat=Dh, solve_time=solve_time, timings=timings, info=info)
+                       criterion=prob.criterion(rho), delta_hat=float(np.max(np.abs(Dh))), active=np.asarray(active),
+                       solve_time=solve_time, frequencies=w, Delta_hat=Dh, delta_N=float(delta_N_fn(KM)),
+                       structure=structure, method="Theorem " + theorem if theorem[0] != "(" else theorem,
+                       timings=timings, info=info, theorem=theorem, bound=bound, t=float(t), KM_inf=float(KM),
+                       fir_hinf=fir_hinf)
 
 
 def design_theorem36(experiment, M, structure, *, l1, A, gamma, p, sigma, Hv_inf=1.0, Ms=None, L="1-M", F=None,
