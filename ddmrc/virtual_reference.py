@@ -394,6 +394,11 @@ def vrft_problem(experiment, M, structure, *, L=None, instrument_experiment=None
     parts, exp, e2 = _parts(experiment, M, structure, L=L, L_convention=L_convention,
                             instrument_experiment=instrument_experiment, model=model, cyclic=cyclic, edges=edges,
                             y0=y0, u0=u0)
+    return _design_problem(parts, exp, e2, M, structure, edges)
+
+
+def _design_problem(parts, exp, e2, M, structure, edges):
+    """The :class:`~ddmrc.design.DesignProblem` of the regression ``parts`` (stability data: both records)."""
     both = _combined(exp, e2)
     info = {"kind": parts.kind, "L": (parts.F.lnum.copy(), parts.F.lden.copy()), "L_convention": parts.F.convention,
             "edges": edges, "regression": parts}
@@ -552,8 +557,11 @@ def vrft(experiment, M, structure, *, L=None, instrument_experiment=None, model=
     """
     t0 = time.perf_counter()
     check_delta_N(delta_N)
-    prob = vrft_problem(experiment, M, structure, L=L, instrument_experiment=instrument_experiment, model=model,
-                        cyclic=cyclic, L_convention=L_convention, edges=edges, y0=y0, u0=u0)
+    # _parts directly (not through vrft_problem): its warnings point at the caller of vrft
+    parts, exp, e2 = _parts(experiment, M, structure, L=L, L_convention=L_convention,
+                            instrument_experiment=instrument_experiment, model=model, cyclic=cyclic, edges=edges,
+                            y0=y0, u0=u0)
+    prob = _design_problem(parts, exp, e2, M, structure, edges)
     res = design(prob, delta_N=delta_N, Ms=Ms, frequencies=frequencies, l2=l2, solver=solver, method=method,
                  estimate="optional", start=t0)
     parts = res.info.pop("regression")
