@@ -69,7 +69,7 @@ import numpy as np
 from .data import Experiment
 from .exceptions import InputError, InputTypeError, SolverError
 from .signals import windowed_spectrum, xcorr
-from .solve import minmax_bound
+from .solve import StabilityConstraint, minmax_bound, nullspace_param
 from .stability import lines_from, check_delta_N, default_lines
 from .structures import Structure, fir
 from .systems import polyval_q, trim_q, as_tf, is_stable, polymul, qcoeffs, remove_unit_roots, unit_root_multiplicity
@@ -435,7 +435,7 @@ def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", fr
             warnings.warn(msg, GridWarning, stacklevel=2)
     if check == "lines":
         t, z = minmax_bound(c, D, A_eq, b_eq, solver=solver)
-        Dh = c - D @ z
+        Dh = StabilityConstraint(c, D, delta_N, w, "the test (4.5) at the lines").values(z)
         extra["check"] = "lines"
         if model is not None and float(np.max(np.abs(Dh))) <= delta_N:
             wb, vb = _largest(model["affine"], dense, z, refine=False)   # advisory: the grid is enough
@@ -450,7 +450,7 @@ def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", fr
     else:
         t, z, w, rounds = _cutting_planes(model["affine"], w, dense, A_eq, b_eq, solver)
         c, D = model["affine"](w)
-        Dh = c - D @ z
+        Dh = StabilityConstraint(c, D, delta_N, w, "the test (4.5) at every frequency").values(z)
         extra.update(check="all", rounds=rounds, dense_points=dense.size)
     rho = extra["rho_p"] + extra["N"] @ z if "N" in extra else z
     vals = np.abs(Dh)
@@ -651,14 +651,7 @@ def _minmax(c, D, A_eq, b_eq, solver):
     orthonormal factor from the SVD (directions it does not see dropped), which changes nothing in the
     minimum and keeps the solver well conditioned.
     """
-    from scipy.linalg import null_space
-
-    n = D.shape[1]
-    if A_eq is not None:
-        rho_p = np.linalg.lstsq(A_eq, b_eq, rcond=None)[0]
-        Nz = null_space(A_eq)
-    else:
-        rho_p, Nz = np.zeros(n), np.eye(n)
+    rho_p, Nz = nullspace_param(A_eq, b_eq, D.shape[1])
     c1, D1 = c - D @ rho_p, D @ Nz
     if D1.shape[1] == 0:
         return float(np.abs(c1).max()), rho_p
@@ -751,8 +744,6 @@ def _periodic(case, exps, experiment2, K, kn, kd, m, X, A_dc, b_dc, frequencies)
 
 
 def _nonperiodic(case, exp, experiment2, kn, kd, m, p, X, A_dc, b_dc, frequencies, l2):
-    from scipy.linalg import null_space
-
     if l2 is None:
         raise InputError("non-periodic data need the spectral window `l2` of the estimate (3.7), e.g. "
                          "l2 = N // 20; or declare `period` for periodic data.")
@@ -764,11 +755,7 @@ def _nonperiodic(case, exp, experiment2, kn, kd, m, p, X, A_dc, b_dc, frequencie
         raise InputError("case c) with an integrating controller needs periodic data: the error (4.4) contains "
                          "the integrated noise K v1, which the periodic estimate (3.15) avoids by leaving DC out.")
     # X(rho) = X(rho_p) + X(N z): every term below is a stable filter once the zeros at 1 are cancelled
-    if A_dc is not None:
-        rho_p = np.linalg.lstsq(A_dc, b_dc, rcond=None)[0]
-        N = null_space(A_dc)
-    else:
-        rho_p, N = np.zeros(X.n_params), np.eye(X.n_params)
+    rho_p, N = nullspace_param(A_dc, b_dc, X.n_params)
     den = X.den
 
     def xnum(v):
