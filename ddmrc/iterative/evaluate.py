@@ -4,7 +4,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import InputError
-from ..systems import trim_q
+from ..polynomials import trim_q
 from .descent import criterion_terms, gauss_newton
 from .gradient import admissible
 from .inputs import check_rho, check_scale, check_signal, desired_output, prepare_run, weight_array

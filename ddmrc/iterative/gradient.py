@@ -7,7 +7,7 @@ admissibility test of an iterate (stable gradient filters, B §2.2 condition C2)
 import numpy as np
 from scipy.signal import lfilter
 
-from ..systems import polymul, roots_q, trim_q
+from ..polynomials import polymul, roots_q, trim_q
 from .parameterisations import Rational
 from .runner import MARGIN
 

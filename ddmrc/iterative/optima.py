@@ -5,7 +5,8 @@ from scipy.optimize import least_squares
 
 from ..exceptions import InputTypeError
 from ..plants.linear import LinearPlant
-from ..systems import as_tf, is_stabilizing, polyval_q, qcoeffs
+from ..polynomials import polyval_q
+from ..systems import as_tf, is_stabilizing, qcoeffs
 from .evaluate import loop_parts
 from .gradient import admissible
 from .inputs import check_rho, prepare_run

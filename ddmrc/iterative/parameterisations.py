@@ -9,7 +9,8 @@ import numpy as np
 
 from ..exceptions import InputError, InputTypeError
 from ..structures import Structure
-from ..systems import polymul, polyval_q, qtf, trim_q
+from ..polynomials import polymul, polyval_q, trim_q
+from ..systems import qtf
 
 __all__ = ["Rational", "RationalMap"]
 

@@ -10,7 +10,8 @@ from scipy.signal import lfilter
 
 from ..exceptions import InputError, InputTypeError
 from ..plants.linear import LinearPlant, LTIFilter
-from ..systems import polyadd, polymul, qcoeffs, roots_q, trim_q
+from ..polynomials import polyadd, polymul, roots_q, trim_q
+from ..systems import qcoeffs
 
 __all__ = []
 

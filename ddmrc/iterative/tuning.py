@@ -4,7 +4,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import InputError
-from ..systems import trim_q
+from ..polynomials import trim_q
 from .descent import Problem, descend
 from .gradient import admissible, cross_deriv, rel_deriv
 from .inputs import check_common, check_rho, prepare_run
