@@ -8,8 +8,8 @@ continuous-time parameterisation through the Tustin transform) and :class:`Ratio
 import numpy as np
 
 from ..exceptions import InputError, InputTypeError
-from ..structures import Structure
 from ..polynomials import polymul, polyval_q, trim_q
+from ..structures import Structure
 from ..systems import qtf
 
 __all__ = ["Rational", "RationalMap"]
