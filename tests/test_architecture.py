@@ -36,14 +36,12 @@ MAX_LINES = 800
 #: Files over MAX_LINES today, with their line count: being split in issue 16. A count may only go down
 #: (lower it when a file shrinks; delete the entry when it is under MAX_LINES or gone).
 LONG_FILES = {
-    "ddmrc/bounds.py": 2071,
     "ddmrc/validation.py": 825,
     "ddmrc/structures.py": 805,
 }
 
 #: (importer, private name) pairs that exist today: being removed in issue 16. Only remove entries.
 PRIVATE_IMPORT_ALLOWANCE = {
-    ("ddmrc/plants/experiments.py", "_rng"),
     # FammddParameters._forearm, called from the other modules of the fammdd package
     ("ddmrc/plants/fammdd/kinematics.py", "_forearm"),
     ("ddmrc/plants/fammdd/robot.py", "_forearm"),
@@ -52,8 +50,9 @@ PRIVATE_IMPORT_ALLOWANCE = {
                                                            "_connect")),
 }
 
-#: Modules that may import cvxpy besides the solver layer ddmrc/solve: being moved into it in issue 16.
-CVXPY_ALLOWANCE = {"ddmrc/bounds.py", "ddmrc/stability.py"}
+#: Modules that may import cvxpy besides the solver layer ddmrc/solve (bounds and stability were the last, now
+#: moved into it in issue 16). Keep it empty.
+CVXPY_ALLOWANCE = set()
 
 #: Not loaded by ``import ddmrc``.
 HEAVY = ("cvxpy", "pybullet", "schemdraw", "matplotlib", "ddmrc.book", "sphinx")
