@@ -78,6 +78,9 @@ class Runner:
             return y, u
         if nominal:
             raise InputError("a noise-free evaluation needs a linear plant (ddmrc.plants.LinearPlant).")
+        # Not plants.closed_loop (which gives the same numbers, bit for bit, on Bindi3 and a stepped robot joint):
+        # its `stop` tests |reference - y| > stop, false for a nan measurement, so it would step the plant on
+        # with nan inputs where this loop stops at once.
         f = LTIFilter(by, ay)
         y = np.empty(n)
         u = np.empty(n)
