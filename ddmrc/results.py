@@ -86,11 +86,22 @@ class TuningResult:
         """True if at least one stability constraint is active at the optimum."""
         return self.n_active > 0
 
-    def __repr__(self):
+    def __str__(self):
+        # the one-line summary that print() shows (own_data's checked output prints it)
         d = "" if self.delta_hat is None else f", delta_hat={self.delta_hat:.4g}"
         a = "" if self.active is None else f", active at {self.n_active} frequencies"
         rho = np.array2string(np.asarray(self.rho), precision=4, threshold=8)
         return f"TuningResult({self.method}: rho={rho}, status={self.status!r}{d}{a})"
+
+    def __repr__(self):
+        rho = np.array2string(np.asarray(self.rho), precision=4, threshold=8, max_line_width=100)
+        lines = [f"TuningResult({self.method})", f"  status    : {self.status}",
+                 f"  criterion : {self.criterion:.6g}", f"  rho       : {rho}"]
+        if self.delta_hat is not None:
+            bound = "unconstrained" if self.delta_N is None else f"delta_N = {self.delta_N:.4g}"
+            active = "" if self.active is None else f", active at {self.n_active} frequencies"
+            lines.append(f"  delta_hat : {self.delta_hat:.4g} ({bound}{active})")
+        return "\n".join(lines)
 
     def plot(self, ax=None, Ts=None):
         """Plot ``|Delta-hat(e^{jw})|`` at the constraint frequencies against ``delta_N``.

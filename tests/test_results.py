@@ -22,10 +22,15 @@ def test_fields_and_repr():
     assert isinstance(con, ddmrc.TuningResult)
     assert free.n_active == 0 and not free.constraint_active
     assert con.n_active == int(np.count_nonzero(con.active)) and con.constraint_active
-    r = repr(con)
-    assert r.startswith("TuningResult(CbT open loop, periodic: rho=[")
+    r = str(con)                                   # print(): one line (own_data checks its text)
+    assert r.startswith("TuningResult(CbT open loop, periodic: rho=[") and "\n" not in r
     assert "delta_hat=" in r and f"active at {con.n_active} frequencies" in r
-    assert "active at" not in repr(free)
+    assert "active at" not in str(free)
+    r = repr(con).splitlines()                     # repr: method, status, criterion, parameters, delta-hat
+    assert r[0] == "TuningResult(CbT open loop, periodic)" and r[1] == f"  status    : {con.status}"
+    assert float(r[2].split(":")[1]) == float(f"{con.criterion:.6g}") and r[3].startswith("  rho       : [")
+    assert r[4].startswith(f"  delta_hat : {con.delta_hat:.4g} (delta_N = 0.999, active at {con.n_active}")
+    assert "unconstrained" in repr(free) and "active at" not in repr(free)
     assert np.isclose(con.delta_hat, np.abs(con.Delta_hat).max())
     assert con.delta_N == 0.999
 

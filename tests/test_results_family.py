@@ -50,7 +50,8 @@ def test_every_estimator_result_plots_and_prints(exp, estimator):
     res = fn(exp, M, K, **kw)
     assert isinstance(res, ddmrc.TuningResult)
     text = repr(res)
-    assert text.startswith("TuningResult(") and "rho=" in text and "status=" in text
+    assert text.startswith(f"TuningResult({res.method})\n  status") and "criterion :" in text and "rho " in text
+    assert str(res).startswith(f"TuningResult({res.method}: rho=")
     ax = res.plot()
     assert ax.get_lines() and ax.get_xlabel() == "frequency [rad/s]"
     plt.close("all")
