@@ -35,7 +35,7 @@ def thesis_style():
     Not in T: a style close to the figures of T (e.g. Fig. 3.2), so that ours can be compared
     with them side by side.
     """
-    import matplotlib as mpl
+    import matplotlib as mpl  # noqa: PLC0415 - matplotlib loads on the first plot, not with import ddmrc
     mpl.rcParams.update(_STYLE)
 
 
@@ -54,7 +54,7 @@ def thesis_context():
     Not in T: what every result's ``.plot()`` uses, so that a plot looks like T's figures (e.g.
     Fig. 3.2) without changing the caller's settings.
     """
-    import matplotlib as mpl
+    import matplotlib as mpl  # noqa: PLC0415 - matplotlib loads on the first plot, not with import ddmrc
     with mpl.rc_context(_STYLE):
         yield
 
@@ -82,7 +82,7 @@ def new_axes(ax=None, *, nrows=1, ncols=1, figsize=None):
     """
     if ax is not None:
         return ax
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - loaded on the first plot only
     _, ax = plt.subplots(nrows, ncols, figsize=figsize)
     return ax
 

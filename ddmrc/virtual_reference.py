@@ -367,8 +367,9 @@ def vrft_problem(experiment, M, structure, *, L=None, instrument_experiment=None
         ``least_squares`` is ``||Phi^T rho - s||^2`` (least squares) or
         ``||(1/n) Z Phi^T rho - (1/n) Z s||^2`` (IV), ``n`` the number of samples used;
         ``info["kind"]`` is ``"least squares"``, ``"IV (repeated experiment)"`` or ``"IV (model)"``;
-        ``experiment`` holds all data (both records with instruments), for the stability estimate.
-        It unpacks as the tuple ``(problem, kind)`` of earlier versions.
+        ``info["regression"]`` the target ``s``, regressors ``phi`` and instruments of the samples
+        used (for ``info["loss"]``); ``experiment`` holds all data (both records with instruments),
+        for the stability estimate.  It unpacks as the tuple ``(problem, kind)`` of earlier versions.
 
     Raises
     ------
