@@ -54,12 +54,12 @@ import time
 import warnings
 
 import numpy as np
-from numpy.polynomial import polynomial as _P
 from scipy.signal import lfilter
 
 from .data import Experiment
 from .design import DesignProblem, design
 from .exceptions import InputError, InputTypeError
+from .polynomials import divides
 from .solve import LinearProblem
 from .stability import check_delta_N
 from .structures import Structure
@@ -82,14 +82,6 @@ __all__ = ["vrft", "vrft_problem"]
 
 _CONVENTIONS = ("ddmrc", "campi")
 _EDGES = ("rest", "virtual-reference", "prefiltered-virtual-reference")
-
-
-def _divides(p, q, tol=1e-9):
-    """Quotient ``q / p`` of q^-1 polynomials if ``p`` divides ``q`` (to ``tol``), else None."""
-    quo, rem = _P.polydiv(np.asarray(q, dtype=float), np.asarray(p, dtype=float))
-    if rem.size and np.abs(rem).max() > tol * max(1.0, np.abs(q).max()):
-        return None
-    return trim_q(quo)
 
 
 class _Filters:
@@ -161,10 +153,10 @@ def _filters(M, L, L_convention, Ts):
 
 def _over_M0(ln, ld, F):
     """``L / M0`` with ``M0 = q^d M = m0/md``: the peers' prefilter in ddmrc's convention (cancelled where exact)."""
-    q = _divides(F.m0, ln)
+    q = divides(F.m0, ln)
     if q is not None:                          # L contains the zeros of M
         num, den = polymul(q, F.md), ld
-        q2 = _divides(F.md, den)
+        q2 = divides(F.md, den)
         if q2 is not None:
             num, den = q, q2
         return trim_q(num), trim_q(den)
