@@ -65,6 +65,9 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.polynomial import polynomial as npoly
+from scipy.optimize import minimize_scalar
+from scipy.signal import lfilter
 
 from .data import Experiment
 from .exceptions import InputError, InputTypeError, SolverError
@@ -185,7 +188,6 @@ def dc_rows(X, n):
     the poles at 1 are zeros of ``1 - Ms``; for one integrator this is a unit static gain of ``X``.
     These rows impose as many zeros at 1 as needed.
     """
-    from numpy.polynomial import polynomial as P
 
     if X.n_int:
         raise InputError("`X` must be a stable filter: use a structure without integrators.")
@@ -194,7 +196,7 @@ def dc_rows(X, n):
     def at_one(p):                                          # coefficients of p(1 + h), ascending in h
         out = np.zeros(1)
         for c in np.asarray(p, float)[::-1]:
-            out = P.polyadd(P.polymul(out, shift), [c])
+            out = npoly.polyadd(npoly.polymul(out, shift), [c])
         return np.concatenate([out, np.zeros(max(0, n - out.size))])[:n]
 
     d = at_one(X.den)
@@ -259,7 +261,6 @@ def _dc_conditions(case, m, X, K0_integrators, unit_gain, n_exp):
 
 
 def _filter(num, den, x):
-    from scipy.signal import lfilter
     return lfilter(trim_q(num), trim_q(den), x)
 
 
@@ -617,8 +618,6 @@ def _dense_grid(spacing, m, kd, X):
 
 def _largest(affine, dense, z, refine=True):
     """Largest ``|Delta-hat(w, z)|`` over the dense grid, its local maxima refined: ``(w, value)``."""
-    from scipy.optimize import minimize_scalar
-
     c, D = affine(dense)
     vals = np.abs(c - D @ z)
     if not refine:
@@ -664,8 +663,6 @@ def _minmax(c, D, A_eq, b_eq, solver):
 
 def _cutting_planes(affine, w0, dense, A_eq, b_eq, solver):
     """``min_z max_w |c(w) - D(w) z|`` over every frequency: solve on a set, add the frequencies that exceed it."""
-    from scipy.optimize import minimize_scalar
-
     W = np.asarray(w0, dtype=float)
     cd, Dd = affine(dense)
     for rounds in range(1, _MAX_ROUNDS + 1):

@@ -1,5 +1,6 @@
 """Tests of ddmrc.bounds: the finite-data bounds of T §3.5 (Theorems 3.6 and 3.7) and their designs."""
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from hypothesis import given
@@ -334,3 +335,14 @@ def test_design_bad_options():
         bounds.design_fir_hinf(exp, M, K, l1=15, delta_N=1.5)
     with pytest.raises(InputTypeError, match="`structure`"):
         bounds.design_theorem36(exp, M, "K", **kw)
+
+
+def test_bound_design_is_a_tuning_result_that_plots():
+    exp = _exp(nbits=5, periods=64, snr=10, seed=3)
+    r = bounds.design_fir_hinf(exp, M, K, l1=15, delta_N=0.3, dc="data")
+    assert isinstance(r, ddmrc.TuningResult) and isinstance(r, bounds.BoundDesign)
+    assert r.method == "(3.32)" and r.structure is K and r.active.tolist() == [True] and r.constraint_active
+    assert repr(r).startswith("BoundDesign(Theorem (3.32): rho=[") and "status='optimal (constraints active)'" in repr(r)
+    ax = r.plot()
+    assert ax.get_lines() and ax.get_xlabel() == "frequency [rad/s]"
+    plt.close(ax.figure)

@@ -1,13 +1,17 @@
 """Tests of ddmrc.solve: closed-form least squares and the stability-constrained SOCP."""
 
+import pathlib
+import re
+
 import cvxpy as cp
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import ddmrc.solve as solve_pkg
 from ddmrc import InfeasibleError, InputError, SolverError
-from ddmrc.solve import LinearProblem, StabilityConstraint, solve_problem
+from ddmrc.solve import LinearProblem, StabilityConstraint, nullspace_param, problem, solve_problem
 
 
 def _random_problem(seed, m=30, n=4, K=40, active=True):
@@ -70,7 +74,9 @@ def test_active_set_equals_direct_and_reference(seed, n):
     assert a.criterion <= d.criterion * (1 + 1e-6) + 1e-9
     assert a.active.shape == con.c.shape
     if a.active.any():
-        assert a.status == "optimal (constraints active)"
+        # Clarabel may end a random problem at 'optimal_inaccurate' (seed=2097150, n=3): the status says so after
+        # the active-set verdict, feasibility having been checked at every frequency above
+        assert a.status.split(", solver accuracy reduced")[0] == "optimal (constraints active)"
         np.testing.assert_allclose(np.abs(con.values(a.rho))[a.active], con.bound[a.active], rtol=1e-5)
 
 
@@ -254,3 +260,33 @@ def test_infeasible_inaccurate_but_clearly_infeasible_is_an_infeasible_error(mon
     monkeypatch.setattr(solve_mod, "_socp_z", lambda *a, **k: (None, "infeasible_inaccurate", None))
     with pytest.raises(InfeasibleError, match="smallest max_k .* is 2"):
         solve_problem(prob, con)
+
+
+def test_solver_layer_is_the_only_cvxpy_importer():
+    # one solver layer: every convex problem of ddmrc is posed through ddmrc.solve, the only package importing cvxpy
+    root = pathlib.Path(__file__).resolve().parents[1] / "ddmrc"
+    importers = {p.relative_to(root).as_posix() for p in root.rglob("*.py")
+                 if re.search(r"^\s*(import cvxpy|from cvxpy)", p.read_text(encoding="utf-8"), re.M)}
+    assert importers and all(p.startswith("solve/") for p in importers), sorted(importers)
+
+
+def test_package_settings_reach_their_module():
+    old = solve_pkg.BLAS_THREADS
+    try:
+        solve_pkg.BLAS_THREADS = None
+        assert problem.BLAS_THREADS is None
+    finally:
+        solve_pkg.BLAS_THREADS = old
+    assert problem.BLAS_THREADS == old
+
+
+def test_nullspace_param():
+    rho_p, N = nullspace_param(None, None, 3)
+    np.testing.assert_array_equal(rho_p, np.zeros(3))
+    np.testing.assert_array_equal(N, np.eye(3))
+    A = np.array([[1.0, 1.0, 0.0]])
+    rho_p, N = nullspace_param(A, [2.0], 3)
+    np.testing.assert_allclose(A @ rho_p, [2.0])
+    assert N.shape == (3, 2)
+    np.testing.assert_allclose(A @ N, 0, atol=1e-15)
+    np.testing.assert_allclose(N.T @ N, np.eye(2), atol=1e-15)
