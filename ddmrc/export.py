@@ -272,6 +272,18 @@ class _Program:
             return lit(0.0)
         return ("-" if parts[0][0] == "-" else "") + parts[0][1] + "".join(f" {sg} {t}" for sg, t in parts[1:])
 
+    def statements(self, ref, lit, mul, assign, clamp):
+        """The body as lines: ``assign(target, expression)`` per sum, ``clamp(v, lo, hi)`` (a list) per limit."""
+        out = []
+        for st in self.body:
+            if st[0] == "sum":
+                _, tgt, terms, base = st
+                out.append(assign(tgt, self.expr(terms, base, ref, lit, mul=mul)))
+            else:
+                _, v, lo, hi = st
+                out += clamp(v, lit(lo), lit(hi))
+        return out
+
 
 def _describe(co, prog, Ts_text):
     ints = f"; {co.n_int} integrator(s)" if co.n_int else ""
@@ -406,13 +418,8 @@ def _text_ref(n):
 def _render_text(prog, desc, name, digits):
     lit = lambda c: _literal(c, digits, "text")  # noqa: E731
     out = list(desc)
-    for st in prog.body:
-        if st[0] == "sum":
-            _, tgt, terms, base = st
-            out.append(f"{_text_ref(tgt)} = " + prog.expr(terms, base, _text_ref, lit, mul=" "))
-        else:
-            _, v, lo, hi = st
-            out.append(f"{_text_ref(v)} = min(max({_text_ref(v)}, {lit(lo)}), {lit(hi)})")
+    out += prog.statements(_text_ref, lit, " ", lambda t, x: f"{_text_ref(t)} = {x}",
+                           lambda v, lo, hi: [f"{_text_ref(v)} = min(max({_text_ref(v)}, {lo}), {hi})"])
     return "\n".join(out) + "\n"
 
 
@@ -428,13 +435,8 @@ def _render_python(prog, desc, name, digits):
     out += [f"        self.{s} = 0.0" for s in prog.states] or ["        pass"]
     out += ["", "    def step(self, e):",
             '        """One sample: the control error e(t) -> the control signal u(t)."""']
-    for st in prog.body:
-        if st[0] == "sum":
-            _, tgt, terms, base = st
-            out.append(f"        {tgt} = " + prog.expr(terms, base, ref, lit, mul=" * "))
-        else:
-            _, v, lo, hi = st
-            out.append(f"        {v} = min(max({v}, {lit(lo)}), {lit(hi)})")
+    out += prog.statements(ref, lit, " * ", lambda t, x: f"        {t} = {x}",
+                           lambda v, lo, hi: [f"        {v} = min(max({v}, {lo}), {hi})"])
     out += [f"        self.{d} = {ref(s)}" for d, s in prog.shifts]
     out.append("        return u")
     return "\n".join(out) + "\n"
@@ -454,14 +456,8 @@ def _render_c(prog, desc, name, digits):
     out += ["    double " + ", ".join(prog.temps + ["u"]) + ";"]
     if not prog.states:
         out.append("    (void)s;")
-    for st in prog.body:
-        if st[0] == "sum":
-            _, tgt, terms, base = st
-            out.append(f"    {tgt} = " + prog.expr(terms, base, ref, lit, mul=" * ") + ";")
-        else:
-            _, v, lo, hi = st
-            out.append(f"    if ({v} > {lit(hi)}) {v} = {lit(hi)};")
-            out.append(f"    else if ({v} < {lit(lo)}) {v} = {lit(lo)};")
+    out += prog.statements(ref, lit, " * ", lambda t, x: f"    {t} = {x};",
+                           lambda v, lo, hi: [f"    if ({v} > {hi}) {v} = {hi};", f"    else if ({v} < {lo}) {v} = {lo};"])
     out += [f"    s->{d} = {ref(s)};" for d, s in prog.shifts]
     out += ["    return u;", "}"]
     return "\n".join(out) + "\n"
@@ -480,14 +476,9 @@ def _render_st(prog, desc, name, digits):
     out += [f"    {t} : LREAL;" for t in prog.temps]
     out += ["END_VAR", "", "IF reset THEN"]
     out += [f"    {s} := 0.0;" for s in prog.states] + ["    u := 0.0;", "ELSE"]
-    for st in prog.body:
-        if st[0] == "sum":
-            _, tgt, terms, base = st
-            out.append(f"    {tgt} := " + prog.expr(terms, base, ref, lit, mul=" * ") + ";")
-        else:
-            _, v, lo, hi = st
-            out += [f"    IF {v} > {lit(hi)} THEN", f"        {v} := {lit(hi)};", f"    ELSIF {v} < {lit(lo)} THEN",
-                    f"        {v} := {lit(lo)};", "    END_IF;"]
+    out += prog.statements(ref, lit, " * ", lambda t, x: f"    {t} := {x};",
+                           lambda v, lo, hi: [f"    IF {v} > {hi} THEN", f"        {v} := {hi};", f"    ELSIF {v} < {lo} THEN",
+                                              f"        {v} := {lo};", "    END_IF;"])
     out += [f"    {d} := {s};" for d, s in prog.shifts]
     out += ["END_IF;", "END_FUNCTION_BLOCK"]
     return "\n".join(out) + "\n"
