@@ -457,7 +457,8 @@ def _render_c(prog, desc, name, digits):
     if not prog.states:
         out.append("    (void)s;")
     out += prog.statements(ref, lit, " * ", lambda t, x: f"    {t} = {x};",
-                           lambda v, lo, hi: [f"    if ({v} > {hi}) {v} = {hi};", f"    else if ({v} < {lo}) {v} = {lo};"])
+                           lambda v, lo, hi: [f"    if ({v} > {hi}) {v} = {hi};",
+                                              f"    else if ({v} < {lo}) {v} = {lo};"])
     out += [f"    s->{d} = {ref(s)};" for d, s in prog.shifts]
     out += ["    return u;", "}"]
     return "\n".join(out) + "\n"
@@ -477,8 +478,8 @@ def _render_st(prog, desc, name, digits):
     out += ["END_VAR", "", "IF reset THEN"]
     out += [f"    {s} := 0.0;" for s in prog.states] + ["    u := 0.0;", "ELSE"]
     out += prog.statements(ref, lit, " * ", lambda t, x: f"    {t} := {x};",
-                           lambda v, lo, hi: [f"    IF {v} > {hi} THEN", f"        {v} := {hi};", f"    ELSIF {v} < {lo} THEN",
-                                              f"        {v} := {lo};", "    END_IF;"])
+                           lambda v, lo, hi: [f"    IF {v} > {hi} THEN", f"        {v} := {hi};",
+                                              f"    ELSIF {v} < {lo} THEN", f"        {v} := {lo};", "    END_IF;"])
     out += [f"    {d} := {s};" for d, s in prog.shifts]
     out += ["END_IF;", "END_FUNCTION_BLOCK"]
     return "\n".join(out) + "\n"
