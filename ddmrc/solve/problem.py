@@ -33,7 +33,7 @@ import scipy.linalg as sla
 from scipy.linalg import lapack
 
 from ..exceptions import InfeasibleError, InputError, SolverError
-from .conic import CLARABEL_TIGHT, other_solver, run_conic
+from .conic import CLARABEL_TIGHT, OK, check_status, other_solver, run_conic
 from .minmax import nullspace_param, relaxed_bound, smallest_bound
 
 try:
@@ -574,9 +574,9 @@ def _solve_problem(problem, constraint, *, method, solver, tol, max_iter, batch,
             f"|Delta-hat(w_k)| <= {bound.min():.4g} at the {c.size} constraint frequencies "
             f"(infeasible already for a subset of them).{best} The stability condition delta(rho) < 1 cannot be met: "
             "reconsider the reference model (or Ms) as in T §3.6.1, the controller structure, or delta_N.")
-    if z is None or status not in ("optimal", "optimal_inaccurate"):
-        raise SolverError(f"the conic solver {solver} returned status {status!r} on the stability-constrained "
-                          f"problem; try solver={other_solver(solver)!r}, method='direct', or rescale the data.")
+    check_status(status if z is not None or status not in OK else "no solution", solver,
+                 what="the stability-constrained problem",
+                 hint=f"try solver={other_solver(solver)!r}, method='direct', or rescale the data.")
     x = x_ls + sla.solve_triangular(R, z, check_finite=False)
     rho = x if Nsp is None else rho_p + Nsp @ x
     if not np.all(np.isfinite(rho)):
