@@ -4,22 +4,18 @@ Every structure is stored in one form: the basis functions share a denominator,
 
     beta_i(q^-1) = n_i(q^-1) / ( d(q^-1) (1 - q^-1)^m ),
 
-where ``m`` counts the integrators (poles at q = 1) that every basis function carries.  Keeping
-the integrators apart lets ddmrc cancel them exactly against the zeros of ``1 - M`` at 1
-(T §2.4.1, remark; T §3.2), so that terms such as ``K(rho)(1 - M)`` are evaluated as the stable
-filters they are, also at DC, instead of dividing zero by zero.
+where ``m`` counts the integrators (poles at q = 1) that every basis function carries.  Keeping the integrators apart
+lets ddmrc cancel them exactly against the zeros of ``1 - M`` at 1 (T §2.4.1, remark; T §3.2), so that terms such as
+``K(rho)(1 - M)`` are evaluated as the stable filters they are, also at DC, instead of dividing zero by zero.
 
-``d`` is stable or has poles on the unit circle other than 1 (e.g. ``z = -1``, as in the test basis
-of PythonVRFT): such a basis can be filtered from rest, but its frequency response is infinite at
-the angle of the pole, and ddmrc refuses to evaluate it there (periodic steady-state filtering on a
-DFT grid that contains the angle, a constraint frequency on it) instead of returning ``inf``.
+``d`` is stable or has poles on the unit circle other than 1 (e.g. ``z = -1``, as in the test basis of PythonVRFT):
+such a basis can be filtered from rest, but its frequency response is infinite at the angle of the pole, and ddmrc
+refuses to evaluate it there (periodic steady-state filtering on a DFT grid that contains the angle, a constraint
+frequency on it) instead of returning ``inf``.
 
-Parameter order.  ``rho`` follows the order of the basis functions: :func:`integral` and
-:func:`fixed` list the numerator coefficients in increasing powers of ``q^-1``, so ``integral(1)``
-is ``[1/(1 - q^-1), q^-1/(1 - q^-1)] = [z/(z-1), 1/(z-1)]``, the order of pyvrft's PI basis and of
-PythonVRFT's example 4; PythonVRFT's examples 1-3 list the PI basis the other way round,
-``[1/(z-1), z/(z-1)]`` (their ``theta = [-1.08, 1.2]`` is ``rho = [1.2, -1.08]`` of ``integral(1)``).
-To keep a peer's order, give its list of transfer functions to :func:`from_basis`.
+Parameter order.  ``rho`` follows the order of the basis functions: :func:`integral` and :func:`fixed` list
+the numerator coefficients in increasing powers of ``q^-1`` (:func:`integral` compares it with the VRFT peers'
+PI bases); to keep a peer's order, give its list of transfer functions to :func:`from_basis`.
 """
 
 import control
@@ -78,13 +74,11 @@ class Structure:
     Notes
     -----
     The controller of T (2.7), ``K(q^-1, rho) = beta^T(q^-1) rho``, with the basis (2.8) written as
-    ``beta_i = n_i / (d (1 - q^-1)^n_int)``.  T §2.1 requires stable basis functions but allows
-    integrators when ``M`` is chosen accordingly (§2.4.1, remark; §3.2); keeping them apart lets
-    ddmrc cancel them exactly against the zeros of ``1 - M`` at 1.  Other poles on the unit circle
-    are not in T: they are accepted for the peers' bases (see the module docstring), and refused
-    wherever a frequency response at their angle would be needed.  Build structures with
-    :func:`fir`, :func:`laguerre`, :func:`integral`, :func:`fixed`, :func:`pid` or
-    :func:`from_basis`.
+    ``beta_i = n_i / (d (1 - q^-1)^n_int)``.  T §2.1 requires stable basis functions but allows integrators when ``M``
+    is chosen accordingly (§2.4.1, remark; §3.2); keeping them apart lets ddmrc cancel them exactly against the zeros
+    of ``1 - M`` at 1.  Other poles on the unit circle are not in T: they are accepted for the peers' bases (see the
+    module docstring), and refused wherever a frequency response at their angle would be needed.  Build structures
+    with :func:`fir`, :func:`laguerre`, :func:`integral`, :func:`fixed`, :func:`pid` or :func:`from_basis`.
     """
 
     def __init__(self, nums, den=(1.0,), n_int=0, Ts=1.0, name="custom", fir_delay=None, _laguerre=None):
@@ -715,11 +709,11 @@ def pid(Ts, Tf=0.0, terms="pid"):
 def from_basis(basis, Ts=None, name=None):
     """Structure from a list of basis transfer functions ``[beta_0, beta_1, ...]``, in that order.
 
-    ``K(rho) = rho_0 beta_0 + rho_1 beta_1 + ...`` with ``rho`` in the order of the list, as the VRFT
-    libraries PythonVRFT (``control=[...]``) and pyvrft (``C=[[...]]``, one SISO channel) give
-    their bases.  The basis functions may share a denominator or not: ddmrc builds their least
-    common denominator (poles matched with multiplicity), takes its roots at 1 as integrators, and
-    keeps other poles on the unit circle (such as PythonVRFT's ``z/(z+1)``) in the denominator.
+    ``K(rho) = rho_0 beta_0 + rho_1 beta_1 + ...`` with ``rho`` in the order of the list, as the VRFT libraries
+    PythonVRFT (``control=[...]``) and pyvrft (``C=[[...]]``, one SISO channel) give their bases.  The basis functions
+    may share a denominator or not: ddmrc builds their least common denominator (poles matched with multiplicity),
+    takes its roots at 1 as integrators, and keeps other poles on the unit circle (such as PythonVRFT's ``z/(z+1)``)
+    in the denominator.
 
     Parameters
     ----------
@@ -740,16 +734,16 @@ def from_basis(basis, Ts=None, name=None):
     Raises
     ------
     InputError
-        If the list is empty, a basis function is zero, not proper (not causal), has a pole outside
-        the unit circle or another sampling time.
+        If the list is empty, a basis function is zero, not proper (not causal), has a pole outside the unit circle
+        or another sampling time.
     InputTypeError
         If ``basis`` is not a sequence of systems.
 
     Notes
     -----
-    The linear parameterisation of T (2.7)-(2.8), ``K = beta^T rho``, with the basis given as its
-    list of transfer functions.  T §2.1 asks for stable basis functions (integrators allowed as in
-    §3.2); poles on the unit circle other than 1 are not in T (PythonVRFT's unit test uses one).
+    The linear parameterisation of T (2.7)-(2.8), ``K = beta^T rho``, with the basis given as its list of transfer
+    functions.  T §2.1 asks for stable basis functions (integrators allowed as in §3.2); poles on the unit circle
+    other than 1 are not in T (PythonVRFT's unit test uses one).
 
     Examples
     --------
