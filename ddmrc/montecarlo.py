@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 from joblib import Memory, Parallel, delayed, parallel_config
+from scipy.stats import norm
+from tqdm import tqdm
 
 from .exceptions import InputError, InputTypeError
 
@@ -180,7 +182,8 @@ def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=N
         backend = "dask"
     if backend == "dask" and "client" not in params:
         try:
-            from distributed import get_client
+            # the cluster extra (dask, distributed) is optional: imported only when backend='dask' is asked for
+            from distributed import get_client  # noqa: PLC0415
 
             get_client()
         except (ImportError, ValueError) as err:
@@ -195,8 +198,6 @@ def run(fn, n_runs, *args, seed=0, n_jobs=1, progress=True, desc=None, backend=N
 
 def _collect(it, n_runs, progress, desc):
     if progress:
-        from tqdm import tqdm
-
         it = tqdm(it, total=int(n_runs), desc=desc, leave=True, mininterval=5.0)
     return list(it)
 
@@ -298,8 +299,6 @@ def binomial_interval(k, n, level=0.95):
     >>> round(lo, 3), round(hi, 3)
     (0.93, 0.994)
     """
-    from scipy.stats import norm
-
     if n <= 0:
         raise InputError("`n` must be positive.")
     p = k / n
