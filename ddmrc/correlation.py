@@ -25,24 +25,18 @@ import time
 import numpy as np
 from scipy.signal import lfilter
 
-from .data import Experiment
-from .design import DesignProblem, design
+from .design import DesignProblem, check_estimator_data, design
 from .exceptions import InputError, InputTypeError
 from .signals import windowed_spectrum
 from .solve import LinearProblem
 from .stability import check_delta_N
-from .structures import Structure
 from .systems import as_tf, check_model, check_one_minus, is_stable, one_minus, polyval_q, qcoeffs
 
 __all__ = ["cbt", "correlation_problem"]
 
 
 def _check_common(experiment, structure, l1, instruments):
-    if not isinstance(experiment, Experiment):
-        raise InputTypeError(f"`experiment` must be a ddmrc.Experiment, got {type(experiment).__name__}.")
-    if not isinstance(structure, Structure):
-        raise InputTypeError("`structure` must be a ddmrc.structures.Structure (e.g. structures.fir(7)), "
-                             f"got {type(structure).__name__}.")
+    check_estimator_data(experiment, structure, "structures.fir(7)")
     if l1 is None or isinstance(l1, (str, bytes, bool, np.bool_)) or not np.isscalar(l1) or not np.isreal(l1):
         periodic = f" and at most (Np - 1)/2 = {(experiment.period - 1) // 2}" if experiment.periodic else ""
         raise InputTypeError(f"`l1` must be a non-negative integer number of lags of the instruments (T (2.29)), got "

@@ -24,10 +24,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .exceptions import InputError
+from .data import Experiment
+from .exceptions import InputError, InputTypeError
 from .results import TuningResult, tuning_result
 from .solve import solve_problem, solver_tolerance
 from .stability import check_delta_N, solve_circulant_lmi, stability_constraint
+from .structures import Structure
 
 __all__ = ["DesignProblem", "design"]
 
@@ -116,6 +118,40 @@ class DesignProblem:
         A = self.least_squares.A
         return (f"DesignProblem({self.method}: ||A rho - b||^2 with A {A.shape[0]} x {A.shape[1]}, "
                 f"{'periodic' if self.experiment.periodic else 'non-periodic'} data, Ts={self.Ts:g})")
+
+
+def check_estimator_data(experiment, structure, example=None):
+    """Check the two arguments every estimator's ``*_problem`` function starts with.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        The data (T Fig 2.1 or 2.2).
+    structure : Structure
+        The controller parameterisation (T (2.7)).
+    example : str, optional
+        A structure to suggest in the message, e.g. ``"structures.fir(7)"``; none if None.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    InputTypeError
+        If ``experiment`` is not an :class:`~ddmrc.data.Experiment` or ``structure`` not a
+        :class:`~ddmrc.structures.Structure`.
+
+    Notes
+    -----
+    Not in T: argument checking shared by CbT (§2.3), VRFT (§2.4), the EIV estimate (§5.1.4) and the
+    identification-based designs (§5.1).
+    """
+    if not isinstance(experiment, Experiment):
+        raise InputTypeError(f"`experiment` must be a ddmrc.Experiment, got {type(experiment).__name__}.")
+    if not isinstance(structure, Structure):
+        hint = "" if example is None else f" (e.g. {example})"
+        raise InputTypeError(f"`structure` must be a ddmrc.structures.Structure{hint}, got {type(structure).__name__}.")
 
 
 def _check_form(form, experiment, delta_N):

@@ -30,12 +30,10 @@ import time
 
 import numpy as np
 
-from .data import Experiment
-from .design import DesignProblem, design
-from .exceptions import InputError, InputTypeError
+from .design import DesignProblem, check_estimator_data, design
+from .exceptions import InputError
 from .solve import LinearProblem
 from .stability import check_delta_N
-from .structures import Structure
 from .systems import check_model, check_one_minus, one_minus, polymul, polyval_q
 
 __all__ = ["eiv", "eiv_problem", "check_periodic_open_loop", "scheme_filters_at_lines"]
@@ -78,11 +76,7 @@ def check_periodic_open_loop(experiment, M, structure, method):
     -----
     The conditions of T §5.1 (open loop, stable plant, A5) and of Theorem 5.2 (``Np >= n_rho``).
     """
-    if not isinstance(experiment, Experiment):
-        raise InputTypeError(f"`experiment` must be a ddmrc.Experiment, got {type(experiment).__name__}.")
-    if not isinstance(structure, Structure):
-        raise InputTypeError("`structure` must be a ddmrc.structures.Structure (e.g. structures.integral(5)), "
-                             f"got {type(structure).__name__}.")
+    check_estimator_data(experiment, structure, "structures.integral(5)")
     if not experiment.periodic:
         raise InputError(f"`experiment` is not periodic: {method} needs periodic data in periodic steady state "
                          "(T assumption A5). Excite the plant with a periodic signal (e.g. signals.prbs(nbits, "

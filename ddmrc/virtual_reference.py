@@ -57,12 +57,11 @@ import numpy as np
 from scipy.signal import lfilter
 
 from .data import Experiment
-from .design import DesignProblem, design
+from .design import DesignProblem, check_estimator_data, design
 from .exceptions import InputError, InputTypeError
 from .polynomials import divides
 from .solve import LinearProblem
 from .stability import check_delta_N
-from .structures import Structure
 from .systems import (
     as_tf,
     check_model,
@@ -270,10 +269,7 @@ def _split(exp):
 
 def _parts(experiment, M, structure, *, L, L_convention, instrument_experiment, model, cyclic, edges, y0, u0):
     exp = experiment
-    if not isinstance(exp, Experiment):
-        raise InputTypeError(f"`experiment` must be a ddmrc.Experiment, got {type(exp).__name__}.")
-    if not isinstance(structure, Structure):
-        raise InputTypeError(f"`structure` must be a ddmrc.structures.Structure, got {type(structure).__name__}.")
+    check_estimator_data(exp, structure)
     _check_choice(edges, _EDGES, "edges")
     F = _filters(M, L, L_convention, exp.Ts)
     py, pu = _past(y0, u0)

@@ -15,12 +15,11 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..correlation import correlation_problem
-from ..data import Experiment
+from ..design import check_estimator_data
 from ..exceptions import InputError, InputTypeError
 from ..results import tuning_result
 from ..solve import SolveOutcome
 from ..stability import stability_constraint
-from ..structures import Structure
 from ..systems import (
     as_tf,
     check_model,
@@ -110,11 +109,7 @@ class _Scheme:
 
 
 def _setup(experiment, M, structure, noise, cyclic, name):
-    if not isinstance(experiment, Experiment):
-        raise InputTypeError(f"`experiment` must be a ddmrc.Experiment, got {type(experiment).__name__}.")
-    if not isinstance(structure, Structure):
-        raise InputTypeError("`structure` must be a ddmrc.structures.Structure (e.g. structures.integral(5)), "
-                             f"got {type(structure).__name__}.")
+    check_estimator_data(experiment, structure, "structures.integral(5)")
     if experiment.closed_loop:
         raise InputError(f"{name} needs open-loop data (T Fig 2.1, u = r; T §2.3 and §5.1 consider only "
                          "open-loop experiments on stable plants); the Experiment has closed-loop signals u1/u2. "
