@@ -97,15 +97,22 @@ def _item_status(records):
     return "matches" if all(r["matches"] for r in records) else "differs"
 
 
-class ReproductionStatus(Directive):
-    """The status table (see the module docstring)."""
+class _RecordsDirective(Directive):
+    """A directive without content that reads book/data/REPRODUCTION.md and the notebooks' records."""
 
     has_content = False
 
-    def run(self):
+    def records(self):
+        """``(env, app, items, sessions)`` for the page being read (:func:`_load`)."""
         env = self.state.document.settings.env
-        app = env.app
-        items, sessions = _load(app)
+        return (env, env.app, *_load(env.app))
+
+
+class ReproductionStatus(_RecordsDirective):
+    """The status table (see the module docstring)."""
+
+    def run(self):
+        env, app, items, sessions = self.records()
         known = {i["item"] for i in items}
         by_item = {}
         for s in sessions:
@@ -175,15 +182,11 @@ class ReproductionStatus(Directive):
         return out
 
 
-class ReproductionFigures(Directive):
+class ReproductionFigures(_RecordsDirective):
     """Figures side by side (see the module docstring)."""
 
-    has_content = False
-
     def run(self):
-        env = self.state.document.settings.env
-        app = env.app
-        items, sessions = _load(app)
+        env, app, items, sessions = self.records()
         order = {i["item"]: k for k, i in enumerate(items)}
         figs = [f for s in sessions for f in s.get("figures", [])]
         for f in figs:
