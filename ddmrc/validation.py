@@ -70,9 +70,9 @@ from scipy.optimize import minimize_scalar
 from scipy.signal import lfilter
 
 from .data import Experiment
-from .exceptions import InputError, InputTypeError, SolverError
+from .exceptions import InputError, InputTypeError
 from .signals import windowed_spectrum, xcorr
-from .solve import StabilityConstraint, minmax_bound, nullspace_param
+from .solve import StabilityConstraint, minmax_bound, minmax_cutting_planes, nullspace_param
 from .stability import lines_from, check_delta_N, default_lines
 from .structures import Structure, fir
 from .systems import polyval_q, trim_q, as_tf, is_stable, polymul, qcoeffs, remove_unit_roots, unit_root_multiplicity
@@ -449,7 +449,9 @@ def validate(controller, experiment, X=None, *, delta_N, plant_type="stable", fr
                     "and a flexible X exploits that. Use check='all' (the default), or fewer parameters in X.",
                     GridWarning, stacklevel=2)
     else:
-        t, z, w, rounds = _cutting_planes(model["affine"], w, dense, A_eq, b_eq, solver)
+        t, z, w, rounds = minmax_cutting_planes(model["affine"], w, dense, A_eq, b_eq, solver=solver,
+                                                max_rounds=_MAX_ROUNDS, what="check='all'",
+                                                hint=" Use fewer parameters in X, or check='lines' with its warning.")
         c, D = model["affine"](w)
         Dh = StabilityConstraint(c, D, delta_N, w, "the test (4.5) at every frequency").values(z)
         extra.update(check="all", rounds=rounds, dense_points=dense.size)
@@ -639,57 +641,6 @@ def _largest(affine, dense, z, refine=True):
         if -res.fun > best_v:
             best_w, best_v = float(res.x), float(-res.fun)
     return best_w, best_v
-
-
-def _minmax(c, D, A_eq, b_eq, solver):
-    """:func:`ddmrc.solve.minmax_bound` on orthonormal coordinates of the problem.
-
-    The cutting planes add frequencies close to each other, and a long ``X`` has many parameters for few
-    conditions: in the original coordinates the interior-point solver can fail on such a degenerate
-    problem.  The equalities are eliminated and the real stacked matrix ``[Re D; Im D]`` replaced by its
-    orthonormal factor from the SVD (directions it does not see dropped), which changes nothing in the
-    minimum and keeps the solver well conditioned.
-    """
-    rho_p, Nz = nullspace_param(A_eq, b_eq, D.shape[1])
-    c1, D1 = c - D @ rho_p, D @ Nz
-    if D1.shape[1] == 0:
-        return float(np.abs(c1).max()), rho_p
-    _, sv, Vt = np.linalg.svd(np.vstack([D1.real, D1.imag]), full_matrices=False)
-    keep = sv > sv[0] * 1e-12
-    T = Vt[keep].T / sv[keep]                              # D1 T has orthonormal real columns
-    t, y = minmax_bound(c1, D1 @ T, solver=solver)
-    return t, rho_p + Nz @ (T @ y)
-
-
-def _cutting_planes(affine, w0, dense, A_eq, b_eq, solver):
-    """``min_z max_w |c(w) - D(w) z|`` over every frequency: solve on a set, add the frequencies that exceed it."""
-    W = np.asarray(w0, dtype=float)
-    cd, Dd = affine(dense)
-    for rounds in range(1, _MAX_ROUNDS + 1):
-        c, D = affine(W)
-        t, z = _minmax(c, D, A_eq, b_eq, solver)
-        vals = np.abs(cd - Dd @ z)
-        tol = t * (1 + 1e-6) + 1e-10
-        n = vals.size
-        peaks = [i for i in range(n) if vals[i] > tol and (i == 0 or vals[i] >= vals[i - 1])
-                 and (i == n - 1 or vals[i] >= vals[i + 1])]
-        if not peaks:
-            return t, z, W, rounds
-        new = []
-        for i in sorted(peaks, key=lambda i: -vals[i])[:8]:
-            lo, hi = dense[max(i - 1, 0)], dense[min(i + 1, n - 1)]
-
-            def f(x):
-                cc, DD = affine(np.array([x]))
-                return -float(np.abs(cc[0] - DD[0] @ z))
-
-            res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * np.pi}) \
-                if hi > lo else None
-            new.append(float(res.x) if res is not None and -res.fun >= vals[i] else float(dense[i]))
-        W = np.unique(np.r_[W, new])
-    raise SolverError(f"check='all' did not converge in {_MAX_ROUNDS} rounds of cutting planes ({W.size} "
-                      "frequencies): |Delta-hat| keeps exceeding the bound between the frequencies added. Use "
-                      "fewer parameters in X, or check='lines' with its warning.")
 
 
 def _periodic(case, exps, experiment2, K, kn, kd, m, X, A_dc, b_dc, frequencies):

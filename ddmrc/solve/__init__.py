@@ -22,15 +22,16 @@ from . import conic, cuts, lmi, minmax, problem
 from .conic import check_status, run_conic, solve_conic
 from .cuts import BoundOutcome, fir_violations, solve_fir_bound, solve_line_bound
 from .lmi import brl_constraints, circulant_lmi_problem, fir_brl_constraints, norm_constraints
-from .minmax import minmax_bound, nullspace_param, relaxed_bound, smallest_bound
+from .minmax import (minmax_bound, minmax_cutting_planes, nullspace_param, orthonormal_minmax, relaxed_bound,
+                     smallest_bound)
 from .problem import (BLAS_THREADS, RANK_TOL, LinearProblem, SolveOutcome, StabilityConstraint, blas_limits,
                       solve_problem, solver_tolerance)
 
 __all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "smallest_bound", "minmax_bound",
            "solver_tolerance", "blas_limits", "BLAS_THREADS", "RANK_TOL", "nullspace_param", "relaxed_bound",
-           "run_conic", "check_status", "solve_conic", "brl_constraints", "fir_brl_constraints", "norm_constraints",
-           "circulant_lmi_problem", "BoundOutcome", "solve_line_bound", "solve_fir_bound", "fir_violations",
-           "conic", "cuts", "lmi", "minmax", "problem"]
+           "orthonormal_minmax", "minmax_cutting_planes", "run_conic", "check_status", "solve_conic", "brl_constraints",
+           "fir_brl_constraints", "norm_constraints", "circulant_lmi_problem", "BoundOutcome", "solve_line_bound",
+           "solve_fir_bound", "fir_violations", "conic", "cuts", "lmi", "minmax", "problem"]
 
 # Names whose home is a submodule but that code outside sets on the package: a setting (BLAS_THREADS) and the
 # working-set SOCP that tests replace to simulate a solver's answers (``monkeypatch.setattr(solve, "_socp_z", f)``).

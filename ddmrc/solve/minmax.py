@@ -9,11 +9,13 @@ starts with.  This module knows nothing about control.
 import cvxpy as cp
 import numpy as np
 from scipy.linalg import null_space
+from scipy.optimize import minimize_scalar
 
-from ..exceptions import InputError
+from ..exceptions import InputError, SolverError
 from .conic import OK, check_status, run_conic
 
-__all__ = ["minmax_bound", "smallest_bound", "relaxed_bound", "nullspace_param"]
+__all__ = ["minmax_bound", "smallest_bound", "relaxed_bound", "nullspace_param", "orthonormal_minmax",
+           "minmax_cutting_planes"]
 
 
 def nullspace_param(A_eq, b_eq, n):
@@ -168,3 +170,116 @@ def minmax_bound(c, D, A_eq=None, b_eq=None, solver=None):
         status = status if status not in OK else "no value"
     check_status(status, solver, what="min max |Delta-hat|", hint="try solver='SCS', or fewer parameters in X.")
     return float(t.value), rho_p + Nz @ (np.asarray(z.value, dtype=float) / scale)
+
+
+def orthonormal_minmax(c, D, A_eq=None, b_eq=None, solver=None):
+    """:func:`minmax_bound` on orthonormal coordinates of the problem.
+
+    The cutting planes of :func:`minmax_cutting_planes` add frequencies close to each other, and many
+    parameters for few conditions make the problem degenerate: in the original coordinates an
+    interior-point solver can fail on it.  The equalities are eliminated and the real stacked matrix
+    ``[Re D; Im D]`` replaced by its orthonormal factor from the SVD (directions it does not see dropped),
+    which changes nothing in the minimum and keeps the solver well conditioned.
+
+    Parameters
+    ----------
+    c : ndarray of complex, shape (n_freq,)
+        Affine part.
+    D : ndarray of complex, shape (n_freq, n_params)
+        Linear part.
+    A_eq, b_eq : ndarray, optional
+        Equality constraints (consistency is not checked).
+    solver : str, optional
+        cvxpy solver name, default ``"CLARABEL"``.
+
+    Returns
+    -------
+    t : float
+        The minimum.
+    rho : ndarray
+        A minimiser.
+
+    Notes
+    -----
+    The validation problem (4.5) of T §4.3 with the DC conditions on ``X`` as equalities.
+    """
+    rho_p, Nz = nullspace_param(A_eq, b_eq, D.shape[1])
+    c1, D1 = c - D @ rho_p, D @ Nz
+    if D1.shape[1] == 0:
+        return float(np.abs(c1).max()), rho_p
+    _, sv, Vt = np.linalg.svd(np.vstack([D1.real, D1.imag]), full_matrices=False)
+    keep = sv > sv[0] * 1e-12
+    T = Vt[keep].T / sv[keep]                              # D1 T has orthonormal real columns
+    t, y = minmax_bound(c1, D1 @ T, solver=solver)
+    return t, rho_p + Nz @ (T @ y)
+
+
+def minmax_cutting_planes(affine, w0, dense, A_eq=None, b_eq=None, *, solver=None, max_rounds=50, what="the cutting "
+                          "planes", hint=""):
+    """``min_z max_w |c(w) - D(w) z|`` over every frequency: solve on a set, add the frequencies that exceed it.
+
+    Parameters
+    ----------
+    affine : callable
+        ``affine(w) -> (c, D)``: the affine function at the frequencies ``w`` (rad/sample).
+    w0 : array_like
+        The first set of frequencies.
+    dense : ndarray
+        The check grid; its local maxima above the bound are refined by a bounded scalar search and added.
+    A_eq, b_eq : ndarray, optional
+        Equality constraints on ``z``.
+    solver : str, optional
+        cvxpy solver name.
+    max_rounds : int
+        Rounds of cutting planes before giving up.
+    what : str
+        The problem's name in the message of the :class:`~ddmrc.SolverError`.
+    hint : str
+        What to try, appended to that message.
+
+    Returns
+    -------
+    t : float
+        The minimum over the last set.
+    z : ndarray
+        The minimiser.
+    W : ndarray
+        The last set of frequencies.
+    rounds : int
+        Rounds used.
+
+    Raises
+    ------
+    SolverError
+        If the scheme does not converge in ``max_rounds`` rounds.
+
+    Notes
+    -----
+    T's test (4.5) checked at every frequency, not only at the DFT lines (:func:`orthonormal_minmax` each round).
+    """
+    W = np.asarray(w0, dtype=float)
+    cd, Dd = affine(dense)
+    for rounds in range(1, max_rounds + 1):
+        c, D = affine(W)
+        t, z = orthonormal_minmax(c, D, A_eq, b_eq, solver)
+        vals = np.abs(cd - Dd @ z)
+        tol = t * (1 + 1e-6) + 1e-10
+        n = vals.size
+        peaks = [i for i in range(n) if vals[i] > tol and (i == 0 or vals[i] >= vals[i - 1])
+                 and (i == n - 1 or vals[i] >= vals[i + 1])]
+        if not peaks:
+            return t, z, W, rounds
+        new = []
+        for i in sorted(peaks, key=lambda i: -vals[i])[:8]:
+            lo, hi = dense[max(i - 1, 0)], dense[min(i + 1, n - 1)]
+
+            def f(x):
+                cc, DD = affine(np.array([x]))
+                return -float(np.abs(cc[0] - DD[0] @ z))
+
+            res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * np.pi}) \
+                if hi > lo else None
+            new.append(float(res.x) if res is not None and -res.fun >= vals[i] else float(dense[i]))
+        W = np.unique(np.r_[W, new])
+    raise SolverError(f"{what} did not converge in {max_rounds} rounds of cutting planes ({W.size} frequencies): "
+                      f"|c(w) - D(w) z| keeps exceeding the bound between the frequencies added.{hint}")
