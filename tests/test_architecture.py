@@ -40,16 +40,6 @@ LONG_FILES = {
     "ddmrc/structures.py": 805,
 }
 
-#: (importer, private name) pairs that exist today: being removed in issue 16. Only remove entries.
-PRIVATE_IMPORT_ALLOWANCE = {
-    # FammddParameters._forearm, called from the other modules of the fammdd package
-    ("ddmrc/plants/fammdd/kinematics.py", "_forearm"),
-    ("ddmrc/plants/fammdd/robot.py", "_forearm"),
-    # MODEL_VERSION's hash reads the code of FammddRobot's and PyBulletPlant's private methods
-    *(("ddmrc/plants/fammdd/experiments.py", n) for n in ("_build", "_start", "_encoder", "_measure", "_advance",
-                                                           "_connect")),
-}
-
 #: Modules that may import cvxpy besides the solver layer ddmrc/solve (bounds and stability were the last, now
 #: moved into it in issue 16). Keep it empty.
 CVXPY_ALLOWANCE = set()
@@ -166,7 +156,7 @@ def test_import_ddmrc_is_light():
 
 
 def test_no_private_imports():
-    found = [f for f in private_imports() if (f[0], f[1]) not in PRIVATE_IMPORT_ALLOWANCE]
+    found = private_imports()
     assert not found, ("modules use private names of other ddmrc modules (make the name public in one place, "
                        "or keep it inside its module):\n" + "\n".join(f"{a}:{line}: {n}" for a, n, line in found))
 

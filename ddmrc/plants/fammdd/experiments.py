@@ -27,7 +27,7 @@ from ..simulate import closed_loop
 from .controllers import ltilde_controller, tustin
 from .kinematics import five_bar, linkage_mass_matrix
 from .parameters import FammddParameters
-from .robot import FammddRobot
+from .robot import DYNAMICS_CODE, FammddRobot
 
 __all__ = ["reference_frequency", "reference_signal", "cache_location", "tuning_experiment", "RobotCheck",
            "robot_check", "tracking_run", "MODEL_VERSION"]
@@ -427,12 +427,12 @@ def _tracking(params, ltilde, spec, seconds, ref_amplitude, periods, amplitude, 
 
 
 def _dynamics_hash():
-    """Hash of the code of everything that determines a simulated run (not of the pictures or the docs)."""
-    parts = (FammddParameters, five_bar, linkage_mass_matrix, tustin, ltilde_controller, FammddRobot.__init__,
-             FammddRobot._build, FammddRobot.reset, FammddRobot._start, FammddRobot._encoder, FammddRobot._measure,
-             FammddRobot._advance, PyBulletPlant._connect, PyBulletPlant.reset, PyBulletPlant.step, LTIFilter,
-             StateSpaceFilter, _controller, _controller_spec, closed_loop, _run, _signals, _simulate,
-             reference_frequency, _check, _tracking)
+    """Hash of the code of everything that determines a simulated run (not of the robot's pictures or the docs)."""
+    # the robot's methods that determine a run (robot.DYNAMICS_CODE) and the whole PyBullet base class (its
+    # client lifecycle, reset and step)
+    parts = (FammddParameters, five_bar, linkage_mass_matrix, tustin, ltilde_controller, *DYNAMICS_CODE,
+             PyBulletPlant, LTIFilter, StateSpaceFilter, _controller, _controller_spec, closed_loop, _run, _signals,
+             _simulate, reference_frequency, _check, _tracking)
     h = hashlib.sha1()
     for obj in parts:
         # the code without its docstrings: editing documentation keeps the cached experiments

@@ -64,7 +64,7 @@ def linkage_mass_matrix(P, ltilde, h=1e-6):
     -----
     Not in T: the inertia of the five-bar that sets the anti-resonance of T Fig. 2.9.
     """
-    m, xc, IF = P._forearm()
+    m, xc, IF = P.forearm_body()
 
     def coords(b1, b2):
         E1, E2, W, p1, p2 = five_bar(P, b1, b2)

@@ -113,8 +113,23 @@ class FammddParameters:
             raise InputError(f"`ltilde_lowpass` must be a positive frequency (rad/s), got {self.ltilde_lowpass!r}.")
 
     # --- rigid-body data ------------------------------------------------------------------------
-    def _forearm(self):
-        """Mass, centre of mass (from the elbow) and central inertia of a forearm with half the wrist."""
+    def forearm_body(self):
+        """The rigid body of one forearm with half the wrist: mass, centre of mass and central inertia.
+
+        Returns
+        -------
+        m : float
+            Mass (kg): the forearm and half the wrist mass.
+        xc : float
+            Distance of the centre of mass from the elbow (m).
+        inertia : float
+            Moment of inertia about the centre of mass, in the plane of the arms (kg m^2).
+
+        Notes
+        -----
+        Not in T: the forearm of the five-bar of T Fig. 1.1, a uniform rod with a point mass (half the wrist)
+        at its end; used by :func:`~ddmrc.plants.fammdd.linkage_mass_matrix` and by the PyBullet model.
+        """
         b, mf, mw = self.forearm_length, self.forearm_mass, self.wrist_mass / 2
         m = mf + mw
         xc = (mf * b / 2 + mw * b) / m

@@ -88,7 +88,7 @@ class FammddRobot(PyBulletPlant):
                                      numSolverIterations=P.solver_iterations, deterministicOverlappingPairs=1,
                                      physicsClientId=cid)
         a, b = P.upper_arm_length, P.forearm_length
-        mF, xc, IF = P._forearm()
+        mF, xc, IF = P.forearm_body()
         self._tip = b - xc                     # wrist, from the forearm's centre of mass
         vis = _visuals(pb, cid, P)
         masses = [40.0, 2.0, P.upper_arm_mass, mF, 2.0, P.upper_arm_mass, mF]
@@ -324,6 +324,12 @@ class FammddRobot(PyBulletPlant):
             proj = pb.computeProjectionMatrixFOV(fov=40, aspect=width / height, nearVal=0.05, farVal=6.0,
                                                  physicsClientId=cid)
         return self._camera_image(width, height, view, proj, (1.0, -1.2, 3.0))
+
+
+#: The methods of :class:`FammddRobot` that determine a simulated run (the world, the reset, the encoder, one
+#: sample): :data:`ddmrc.plants.fammdd.MODEL_VERSION` hashes their code, with that of the PyBullet base class.
+DYNAMICS_CODE = (FammddRobot.__init__, FammddRobot._build, FammddRobot.reset, FammddRobot._start,
+                 FammddRobot._encoder, FammddRobot._measure, FammddRobot._advance)
 
 
 def _visuals(pb, cid, P):
