@@ -358,7 +358,7 @@ def main(argv=None):
     p.add_argument("--direct-sizes", default=None,
                    help="parameters for (c), comma separated (default 200,400,800; '' skips (c))")
     p.add_argument("--blas-threads", default="1",
-                   help="ddmrc.solve.BLAS_THREADS for the run: an integer, or 'default' for the BLAS default "
+                   help="ddmrc.solve.set_blas_threads for the run: an integer, or 'default' for the BLAS default "
                         "(the library's default is 1)")
     p.add_argument("--direct-only", action="store_true",
                    help="run only (c) (e.g. --direct-sizes 1500, ~10 min) and write --out-direct; the main run's "
@@ -380,9 +380,9 @@ def main(argv=None):
         write_section(Path(args.md), markdown(res, json.loads(extra.read_text()) if extra.exists() else None))
         print(f"wrote {args.md}")
         return 0
-    ddmrc.solve.BLAS_THREADS = None if args.blas_threads == "default" else int(args.blas_threads)
+    ddmrc.solve.set_blas_threads(None if args.blas_threads == "default" else int(args.blas_threads))
     info = machine_info()
-    info["ddmrc_blas_threads"] = ddmrc.solve.BLAS_THREADS
+    info["ddmrc_blas_threads"] = ddmrc.solve.problem.BLAS_THREADS
     print(f"{info['cpu']}, {info['cpu_count']} CPUs, BLAS {info['blas']}, load {info['loadavg_start'][0]:.2f}")
     scenarios = [open_loop_scenario(), closed_loop_scenario()]
     # warm up: imports (cvxpy), allocator, FFT plans; not timed

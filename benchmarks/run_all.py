@@ -685,9 +685,9 @@ def main(argv=None):
     if skip - {"fir", "lmi", "notebooks"}:
         p.error(f"--skip: unknown part(s) {sorted(skip - {'fir', 'lmi', 'notebooks'})}; use fir, lmi, notebooks")
 
-    ddmrc.solve.BLAS_THREADS = 1                      # the library's default, as in bench_cbt.py
+    ddmrc.solve.set_blas_threads(1)                   # the library's default, as in bench_cbt.py
     info = B.machine_info()
-    info["ddmrc_blas_threads"] = ddmrc.solve.BLAS_THREADS
+    info["ddmrc_blas_threads"] = ddmrc.solve.problem.BLAS_THREADS
     info["mem_total"] = mem_total()
     try:
         import scs

@@ -234,13 +234,13 @@ def test_scs_answer_inside_the_bound_is_flagged_active(monkeypatch, solver):
     prob = solve.LinearProblem(np.eye(2), np.array([2.0, 0.0]))
     con = solve.StabilityConstraint(np.array([0.0 + 0j]), np.array([[-1.0 + 0j, 0.0]]), np.array([0.5]),
                                     np.array([0.3]))
-    real = solve._socp_z
+    real = solve.problem._socp_z
 
     def inside(g, H, bound, n, solver, options=None):
         z, status, lam = real(g, H, bound, n, "CLARABEL")
         return z * (1 + 1e-5 / 3), status, lam               # |Delta| = 0.5 - 5e-6 (z moves towards rho_ls)
 
-    monkeypatch.setattr(solve, "_socp_z", inside)
+    monkeypatch.setattr(solve.problem, "_socp_z", inside)
     out = solve.solve_problem(prob, con, solver=solver)
     assert abs(con.delta_hat(out.rho) - (0.5 - 5e-6)) < 1e-7
     assert out.active.tolist() == [True] and out.status == "optimal (constraints active)"
@@ -251,7 +251,7 @@ def test_infeasible_inaccurate_is_no_definite_infeasibility(monkeypatch):
     # barely feasible: |rho_0| <= 0.5 and |rho_0 - 1| <= 0.5 meet at rho_0 = 0.5 only
     con = solve.StabilityConstraint(np.array([0.0 + 0j, 1.0 + 0j]), np.array([[-1.0 + 0j, 0.0], [1.0 + 0j, 0.0]]),
                                     np.array([0.5, 0.5]), np.array([0.3, 0.6]))
-    monkeypatch.setattr(solve, "_socp_z", lambda g, H, bound, n, solver, options=None: (None, "infeasible_inaccurate",
+    monkeypatch.setattr(solve.problem, "_socp_z", lambda g, H, bound, n, solver, options=None: (None, "infeasible_inaccurate",
                                                                                          None))
     with pytest.raises(SolverError, match=r"status 'infeasible_inaccurate'.*no certificate.*another solver.*tighter "
                                           r"tolerances"):
@@ -262,8 +262,8 @@ def test_optimal_inaccurate_is_reported_in_the_status(monkeypatch):
     prob = solve.LinearProblem(np.eye(2), np.array([2.0, 0.0]))
     con = solve.StabilityConstraint(np.array([0.0 + 0j]), np.array([[-1.0 + 0j, 0.0]]), np.array([0.5]),
                                     np.array([0.3]))
-    real = solve._socp_z
-    monkeypatch.setattr(solve, "_socp_z", lambda *a, **k: (real(*a[:4], "CLARABEL")[0], "optimal_inaccurate", None))
+    real = solve.problem._socp_z
+    monkeypatch.setattr(solve.problem, "_socp_z", lambda *a, **k: (real(*a[:4], "CLARABEL")[0], "optimal_inaccurate", None))
     out = solve.solve_problem(prob, con)
     assert "optimal_inaccurate" in out.status and "accuracy reduced" in out.status
 

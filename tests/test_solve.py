@@ -252,12 +252,11 @@ def test_solver_options_reach_the_solver(monkeypatch):
 
 
 def test_infeasible_inaccurate_but_clearly_infeasible_is_an_infeasible_error(monkeypatch):
-    import ddmrc.solve as solve_mod
     # two disjoint discs |rho - 2| <= 0.5 and |rho + 2| <= 0.5: the minimax bound (2) decides without a certificate
     prob = LinearProblem(np.ones((3, 1)), np.zeros(3))
     con = StabilityConstraint(np.array([2.0, -2.0]), np.array([[1.0], [1.0]]), np.array([0.5, 0.5]),
                               np.array([0.1, 0.2]), "two disjoint discs")
-    monkeypatch.setattr(solve_mod, "_socp_z", lambda *a, **k: (None, "infeasible_inaccurate", None))
+    monkeypatch.setattr(problem, "_socp_z", lambda *a, **k: (None, "infeasible_inaccurate", None))
     with pytest.raises(InfeasibleError, match="smallest max_k .* is 2"):
         solve_problem(prob, con)
 
@@ -270,13 +269,16 @@ def test_solver_layer_is_the_only_cvxpy_importer():
     assert importers and all(p.startswith("solve/") for p in importers), sorted(importers)
 
 
-def test_package_settings_reach_their_module():
-    old = solve_pkg.BLAS_THREADS
+def test_set_blas_threads():
+    old = solve_pkg.set_blas_threads(None)
     try:
-        solve_pkg.BLAS_THREADS = None
         assert problem.BLAS_THREADS is None
+        assert solve_pkg.set_blas_threads(2) is None and problem.BLAS_THREADS == 2
+        for bad in (0, -1, 1.5, True, "2"):
+            with pytest.raises(InputError, match="positive integer"):
+                solve_pkg.set_blas_threads(bad)
     finally:
-        solve_pkg.BLAS_THREADS = old
+        solve_pkg.set_blas_threads(old)
     assert problem.BLAS_THREADS == old
 
 

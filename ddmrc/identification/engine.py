@@ -30,7 +30,7 @@ __all__ = []
 
 
 def one_blas_thread(fn):
-    """Run ``fn`` with one BLAS thread (:data:`ddmrc.solve.BLAS_THREADS`).
+    """Run ``fn`` with one BLAS thread (:data:`ddmrc.solve.problem.BLAS_THREADS`).
 
     The Gauss-Newton steps factor tall, thin Jacobians (N x n, n small); threaded OpenBLAS made one
     Box-Jenkins fit 15x slower (0.15 s against 0.01 s, N = 2000) on the 2-core machine.

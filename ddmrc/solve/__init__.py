@@ -11,12 +11,9 @@
   an :class:`~ddmrc.InfeasibleError` or a :class:`~ddmrc.SolverError`.
 
 Every public name of the submodules is importable from here (``from ddmrc.solve import solve_problem``).
-Setting a re-exported setting here sets it where it is used (``ddmrc.solve.BLAS_THREADS = None``).
+The number of BLAS threads of :func:`solve_problem` is set with :func:`set_blas_threads`.
 This package knows nothing about control.
 """
-
-import sys
-import types
 
 from . import conic, cuts, lmi, minmax, problem
 from .conic import check_status, run_conic, solve_conic
@@ -24,28 +21,11 @@ from .cuts import BoundOutcome, fir_violations, solve_fir_bound, solve_line_boun
 from .lmi import brl_constraints, circulant_lmi_problem, fir_brl_constraints, norm_constraints
 from .minmax import (minmax_bound, minmax_cutting_planes, nullspace_param, orthonormal_minmax, relaxed_bound,
                      smallest_bound)
-from .problem import (BLAS_THREADS, RANK_TOL, LinearProblem, SolveOutcome, StabilityConstraint, blas_limits,
+from .problem import (RANK_TOL, LinearProblem, SolveOutcome, StabilityConstraint, blas_limits, set_blas_threads,
                       solve_problem, solver_tolerance)
 
 __all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "smallest_bound", "minmax_bound",
-           "solver_tolerance", "blas_limits", "BLAS_THREADS", "RANK_TOL", "nullspace_param", "relaxed_bound",
+           "solver_tolerance", "blas_limits", "set_blas_threads", "RANK_TOL", "nullspace_param", "relaxed_bound",
            "orthonormal_minmax", "minmax_cutting_planes", "run_conic", "check_status", "solve_conic", "brl_constraints",
            "fir_brl_constraints", "norm_constraints", "circulant_lmi_problem", "BoundOutcome", "solve_line_bound",
            "solve_fir_bound", "fir_violations", "conic", "cuts", "lmi", "minmax", "problem"]
-
-# Names whose home is a submodule but that code outside sets on the package: a setting (BLAS_THREADS) and the
-# working-set SOCP that tests replace to simulate a solver's answers (``monkeypatch.setattr(solve, "_socp_z", f)``).
-_HOME = {"BLAS_THREADS": problem, "RANK_TOL": problem, "_socp_z": problem}
-globals().update({name: getattr(home, name) for name, home in _HOME.items()})
-
-
-class _Package(types.ModuleType):
-    """The package module: setting a name of ``_HOME`` sets it in its home module as well."""
-
-    def __setattr__(self, name, value):
-        if name in _HOME:
-            setattr(_HOME[name], name, value)
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

@@ -42,7 +42,7 @@ except ImportError:                                   # optional: without it the
     _threadpool_limits = None
 
 __all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "solver_tolerance", "blas_limits",
-           "BLAS_THREADS", "RANK_TOL"]
+           "BLAS_THREADS", "RANK_TOL", "set_blas_threads"]
 
 
 @dataclass
@@ -229,6 +229,30 @@ def _nullspace_param(problem):
 #: the 2-core benchmark machine the solve took 3-4 s with 2 threads next to other jobs, 0.2-0.3 s with
 #: one (benchmarks/README.md).  Needs threadpoolctl; without it the BLAS default is kept.
 BLAS_THREADS = 1
+
+
+def set_blas_threads(n):
+    """Set how many BLAS threads :func:`solve_problem` uses for its dense linear algebra.
+
+    Parameters
+    ----------
+    n : int or None
+        A positive number of threads, or None for the BLAS default.
+
+    Returns
+    -------
+    int or None
+        The previous setting, so that a caller can restore it.
+
+    Notes
+    -----
+    Not in T: a speed setting (see :data:`BLAS_THREADS`, which this sets).
+    """
+    global BLAS_THREADS
+    if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
+        raise InputError(f"n must be a positive integer number of BLAS threads or None, got {n!r}.")
+    old, BLAS_THREADS = BLAS_THREADS, None if n is None else int(n)
+    return old
 
 
 def blas_limits():
