@@ -31,7 +31,7 @@ from .solve import solve_problem, solver_tolerance
 from .stability import check_delta_N, solve_circulant_lmi, stability_constraint
 from .structures import Structure
 
-__all__ = ["DesignProblem", "design"]
+__all__ = ["DesignProblem", "design", "check_estimator_data"]
 
 
 @dataclass
