@@ -16,6 +16,7 @@ import numpy as np
 from scipy import signal
 
 from .exceptions import InputError, InputTypeError
+from .systems import h2norm2, qcoeffs
 
 __all__ = [
     "prbs", "multisine", "periodic", "period_average", "periodic_xcorr", "periodic_spectrum",
@@ -425,6 +426,5 @@ def snr_noise_std(y0, snr, H=None):
         raise InputError(f"`snr` must be a positive variance ratio, got {snr!r}.")
     gain2 = 1.0
     if H is not None:
-        from .systems import h2norm2, qcoeffs
         gain2 = h2norm2(*qcoeffs(H))
     return float(np.sqrt(np.var(y0) / snr / gain2))

@@ -22,7 +22,7 @@ import numpy as np
 from .exceptions import InfeasibleError, InputError, InputTypeError, SolverError
 from .signals import windowed_spectrum
 from .solve import SolveOutcome, StabilityConstraint, circulant_lmi_problem, minmax_bound
-from .systems import polyval_q, check_model, check_one_minus, lsim, one_minus, unit_root_multiplicity
+from .systems import check_model, check_one_minus, lsim, one_minus, polyval_q, unit_root_multiplicity
 
 __all__ = ["stability_constraint", "periodic_constraint", "nonperiodic_constraint", "circulant_lmi",
            "solve_circulant_lmi", "lmi_memory_bytes", "default_lines", "check_delta_N"]

@@ -73,9 +73,9 @@ from .data import Experiment
 from .exceptions import InputError, InputTypeError
 from .signals import windowed_spectrum, xcorr
 from .solve import StabilityConstraint, minmax_bound, minmax_cutting_planes, nullspace_param
-from .stability import lines_from, check_delta_N, default_lines
+from .stability import check_delta_N, default_lines, lines_from
 from .structures import Structure, fir
-from .systems import polyval_q, trim_q, as_tf, is_stable, polymul, qcoeffs, remove_unit_roots, unit_root_multiplicity
+from .systems import as_tf, is_stable, polymul, polyval_q, qcoeffs, remove_unit_roots, trim_q, unit_root_multiplicity
 
 __all__ = ["validate", "ValidationResult", "GridWarning", "dc_rows"]
 

@@ -251,8 +251,8 @@ def test_infeasible_inaccurate_is_no_definite_infeasibility(monkeypatch):
     # barely feasible: |rho_0| <= 0.5 and |rho_0 - 1| <= 0.5 meet at rho_0 = 0.5 only
     con = solve.StabilityConstraint(np.array([0.0 + 0j, 1.0 + 0j]), np.array([[-1.0 + 0j, 0.0], [1.0 + 0j, 0.0]]),
                                     np.array([0.5, 0.5]), np.array([0.3, 0.6]))
-    monkeypatch.setattr(solve.problem, "_socp_z", lambda g, H, bound, n, solver, options=None: (None, "infeasible_inaccurate",
-                                                                                         None))
+    monkeypatch.setattr(solve.problem, "_socp_z",
+                        lambda g, H, bound, n, solver, options=None: (None, "infeasible_inaccurate", None))
     with pytest.raises(SolverError, match=r"status 'infeasible_inaccurate'.*no certificate.*another solver.*tighter "
                                           r"tolerances"):
         solve.solve_problem(prob, con)
@@ -263,7 +263,8 @@ def test_optimal_inaccurate_is_reported_in_the_status(monkeypatch):
     con = solve.StabilityConstraint(np.array([0.0 + 0j]), np.array([[-1.0 + 0j, 0.0]]), np.array([0.5]),
                                     np.array([0.3]))
     real = solve.problem._socp_z
-    monkeypatch.setattr(solve.problem, "_socp_z", lambda *a, **k: (real(*a[:4], "CLARABEL")[0], "optimal_inaccurate", None))
+    monkeypatch.setattr(solve.problem, "_socp_z",
+                        lambda *a, **k: (real(*a[:4], "CLARABEL")[0], "optimal_inaccurate", None))
     out = solve.solve_problem(prob, con)
     assert "optimal_inaccurate" in out.status and "accuracy reduced" in out.status
 

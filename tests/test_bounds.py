@@ -342,7 +342,8 @@ def test_bound_design_is_a_tuning_result_that_plots():
     r = bounds.design_fir_hinf(exp, M, K, l1=15, delta_N=0.3, dc="data")
     assert isinstance(r, ddmrc.TuningResult) and isinstance(r, bounds.BoundDesign)
     assert r.method == "(3.32)" and r.structure is K and r.active.tolist() == [True] and r.constraint_active
-    assert repr(r).startswith("BoundDesign(Theorem (3.32): rho=[") and "status='optimal (constraints active)'" in repr(r)
+    assert repr(r).startswith("BoundDesign(Theorem (3.32): rho=[")
+    assert "status='optimal (constraints active)'" in repr(r)
     ax = r.plot()
     assert ax.get_lines() and ax.get_xlabel() == "frequency [rad/s]"
     plt.close(ax.figure)

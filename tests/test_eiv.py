@@ -25,7 +25,7 @@ from ddmrc import accuracy as acc
 from ddmrc.correlation import correlation_problem
 from ddmrc.errors_in_variables import eiv, eiv_problem
 from ddmrc.plants import benchmarks
-from ddmrc.systems import polyval_q, one_minus, polymul, qcoeffs
+from ddmrc.systems import one_minus, polymul, polyval_q, qcoeffs
 
 G_FT = benchmarks.flexible_transmission_nmp()
 K_FT = structures.integral(5)

@@ -63,13 +63,22 @@ needs, is not derived in T; a union bound over ``m`` lines would use ``1 - (1 - 
 """
 
 from ..solve import brl_constraints, fir_brl_constraints  # noqa: F401 (ddmrc.bounds.brl_constraints keeps working)
-from . import checks, decay, designs, fir, realisation, theorems
+from . import checks, decay, designs, fir, realisation, theorems  # noqa: F401 (the submodules, as attributes)
 from .decay import DecayFit, decay_fit, delta_impulse, delta_response, derivative_bound, tail_bound
 from .designs import BoundDesign, design_fir_hinf, design_theorem36, design_theorem37
 from .fir import FIREstimate, fir_estimate, fir_hinfnorm, fir_noise_std, input_spectrum, noise_variance
 from .realisation import AffineStateSpace, fir_lmi_memory_bytes, km_hinfnorm, km_realisation
-from .theorems import (FiniteDataBound, grid_error, line_radii, noise_factor, theorem36_bound, theorem36_delta_N,
-                       theorem37_bound, theorem37_delta_N, truncation_error)
+from .theorems import (
+                       FiniteDataBound,
+                       grid_error,
+                       line_radii,
+                       noise_factor,
+                       theorem36_bound,
+                       theorem36_delta_N,
+                       theorem37_bound,
+                       theorem37_delta_N,
+                       truncation_error,
+)
 
 __all__ = [
     "grid_error", "truncation_error", "noise_factor", "theorem36_delta_N", "theorem37_delta_N",

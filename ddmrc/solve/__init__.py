@@ -19,10 +19,24 @@ from . import conic, cuts, lmi, minmax, problem
 from .conic import check_status, run_conic, solve_conic
 from .cuts import BoundOutcome, fir_violations, solve_fir_bound, solve_line_bound
 from .lmi import brl_constraints, circulant_lmi_problem, fir_brl_constraints, norm_constraints
-from .minmax import (minmax_bound, minmax_cutting_planes, nullspace_param, orthonormal_minmax, relaxed_bound,
-                     smallest_bound)
-from .problem import (RANK_TOL, LinearProblem, SolveOutcome, StabilityConstraint, blas_limits, set_blas_threads,
-                      solve_problem, solver_tolerance)
+from .minmax import (
+                     minmax_bound,
+                     minmax_cutting_planes,
+                     nullspace_param,
+                     orthonormal_minmax,
+                     relaxed_bound,
+                     smallest_bound,
+)
+from .problem import (
+                     RANK_TOL,
+                     LinearProblem,
+                     SolveOutcome,
+                     StabilityConstraint,
+                     blas_limits,
+                     set_blas_threads,
+                     solve_problem,
+                     solver_tolerance,
+)
 
 __all__ = ["LinearProblem", "StabilityConstraint", "SolveOutcome", "solve_problem", "smallest_bound", "minmax_bound",
            "solver_tolerance", "blas_limits", "set_blas_threads", "RANK_TOL", "nullspace_param", "relaxed_bound",
