@@ -141,6 +141,120 @@ class TuningResult:
         return ax
 
 
+@dataclass
+class ValidationResult:
+    """Result of :func:`validate`.
+
+    Attributes
+    ----------
+    gamma : float
+        ``min_rho max_k |Delta-hat(e^{j w_k}, rho)|`` (T (4.5)).
+    rho : numpy.ndarray
+        Minimiser.
+    X : control.TransferFunction
+        The filter ``X(rho)`` of Lemma 4.1.
+    validated : bool
+        ``gamma <= delta_N`` (Proposition 4.1).
+    w_peak : float
+        Frequency (rad/sample) where ``|Delta-hat|`` is largest at the optimum: where the bound is tight.
+    Delta_hat : numpy.ndarray
+        ``Delta-hat(e^{j w_k}, rho)`` at the constraint frequencies.
+    frequencies : numpy.ndarray
+        Constraint frequencies ``w_k`` (rad/sample).
+    delta_N : float
+        The bound of Proposition 4.1.
+    case : str
+        ``"a"``, ``"b"`` or ``"c"`` (Lemma 4.1).
+    unit_gain : bool
+        Whether DC conditions on ``X`` were imposed (see ``info["dc_zeros"]``).
+    estimate : str
+        ``"periodic (3.15)"`` or ``"windowed (3.7)"``.
+    n_experiments : int
+        Number of (closed-loop) experiments combined (Lemma 4.2); 1 otherwise.
+    info : dict
+        Details: ``dc_zeros`` (the number of zeros at 1 imposed on ``X`` or ``1 - X``) and what the
+        estimate used (lines and period, or the window ``l2``).
+
+    Notes
+    -----
+    ``bool(result)`` is ``validated``.  By Theorem 4.2 a validated controller stabilises the plant
+    asymptotically (``N, N_p -> infinity``); for finite data the margin ``delta_N - gamma`` must
+    cover the estimation error (T §4.3, "Guaranteeing stability for a finite number of data").
+    """
+
+    gamma: float
+    rho: np.ndarray
+    X: object
+    validated: bool
+    w_peak: float
+    Delta_hat: np.ndarray
+    frequencies: np.ndarray
+    delta_N: float = None
+    case: str = "a"
+    unit_gain: bool = False
+    estimate: str = "periodic (3.15)"
+    n_experiments: int = 1
+    info: dict = field(default_factory=dict, repr=False)
+
+    def __bool__(self):
+        return bool(self.validated)
+
+    def __repr__(self):
+        verdict = "validated" if self.validated else "not validated"
+        bound = "" if self.delta_N is None else f" <= delta_N = {self.delta_N:.4g}" if self.validated else \
+            f" > delta_N = {self.delta_N:.4g}"
+        check = self.info.get("check")
+        head = f"ValidationResult(case {self.case}, {self.estimate}{'' if check is None else f', check={check!r}'})"
+        lines = [head,
+                 f"  verdict : {verdict}: gamma = {self.gamma:.4g}{bound}",
+                 f"  w_peak  : {self.w_peak:.4g} rad/sample",
+                 f"  X       : {np.asarray(self.rho).size} free parameters, {self.n_experiments} experiment(s)"]
+        decided = self.info.get("decided_by")
+        if decided is not None and len(decided):
+            where = "between the lines" if self.info.get("between_lines") else "on the lines"
+            lines.append(f"  decided : at {len(decided)} frequencies ({where})")
+        return "\n".join(lines)
+
+    def plot(self, ax=None, Ts=None):
+        """Plot ``|Delta-hat(e^{jw}, rho)|`` at the optimum of (4.5) against ``gamma`` and ``delta_N``.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw; a new figure if None.
+        Ts : float, optional
+            Sampling time for the frequency axis in rad/s; by default ``X``'s ``dt`` (1 when it has none).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes.
+
+        Notes
+        -----
+        The test of Proposition 4.1 (T §4.2): the controller is validated when the curve stays below ``delta_N``.
+        The frequencies that decided ``gamma`` (``info["decided_by"]``) are circled.
+        """
+        with thesis_context():
+            ax = new_axes(ax, figsize=(6, 3.2))
+            Ts = Ts if Ts is not None else (getattr(self.X, "dt", 1.0) or 1.0)
+            w = np.asarray(self.frequencies, dtype=float)
+            order = np.argsort(w)
+            mag = np.abs(np.asarray(self.Delta_hat))
+            ax.semilogx(w[order] / Ts, mag[order], "k.-", ms=3, lw=0.8, label=r"$|\hat\Delta(e^{j\omega})|$")
+            ax.axhline(self.gamma, color="k", ls=":", lw=0.8, label=r"$\gamma$")
+            if self.delta_N is not None:
+                ax.axhline(self.delta_N, color="0.5", ls="--", label=r"$\delta_N$")
+            decided = self.info.get("decided_by")
+            if decided is not None and len(decided):
+                d = np.asarray(decided, dtype=float)
+                ax.plot(d / Ts, np.full(d.size, self.gamma), "o", mfc="none", ms=7, color="k", label="decided by")
+            ax.set_xlabel("frequency [rad/s]")
+            ax.set_ylabel("magnitude")
+            ax.legend(frameon=False)
+        return ax
+
+
 def tuning_result(out, constraint, structure, Ts, *, delta_N, method, timings, info=None):
     """Assemble a :class:`TuningResult` from a solver outcome and the stability-constraint estimate.
 

@@ -62,7 +62,6 @@ must be longer than the settling of the plant's response.  Non-periodic data giv
 """
 
 import warnings
-from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
@@ -71,6 +70,7 @@ from scipy.signal import lfilter
 
 from .data import Experiment
 from .exceptions import InputError, InputTypeError
+from .results import ValidationResult
 from .signals import windowed_spectrum, xcorr
 from .solve import StabilityConstraint, minmax_bound, minmax_cutting_planes, nullspace_param
 from .stability import check_delta_N, default_lines, lines_from
@@ -97,65 +97,6 @@ class GridWarning(UserWarning):
     T §4.3, "Guaranteeing stability for a finite number of data": the error between the
     frequencies of the grid (T (A.2)) must be covered by ``delta_N``.
     """
-
-
-@dataclass
-class ValidationResult:
-    """Result of :func:`validate`.
-
-    Attributes
-    ----------
-    gamma : float
-        ``min_rho max_k |Delta-hat(e^{j w_k}, rho)|`` (T (4.5)).
-    rho : numpy.ndarray
-        Minimiser.
-    X : control.TransferFunction
-        The filter ``X(rho)`` of Lemma 4.1.
-    validated : bool
-        ``gamma <= delta_N`` (Proposition 4.1).
-    w_peak : float
-        Frequency (rad/sample) where ``|Delta-hat|`` is largest at the optimum: where the bound is tight.
-    Delta_hat : numpy.ndarray
-        ``Delta-hat(e^{j w_k}, rho)`` at the constraint frequencies.
-    frequencies : numpy.ndarray
-        Constraint frequencies ``w_k`` (rad/sample).
-    delta_N : float
-        The bound of Proposition 4.1.
-    case : str
-        ``"a"``, ``"b"`` or ``"c"`` (Lemma 4.1).
-    unit_gain : bool
-        Whether DC conditions on ``X`` were imposed (see ``info["dc_zeros"]``).
-    estimate : str
-        ``"periodic (3.15)"`` or ``"windowed (3.7)"``.
-    n_experiments : int
-        Number of (closed-loop) experiments combined (Lemma 4.2); 1 otherwise.
-    info : dict
-        Details: ``dc_zeros`` (the number of zeros at 1 imposed on ``X`` or ``1 - X``) and what the
-        estimate used (lines and period, or the window ``l2``).
-
-    Notes
-    -----
-    ``bool(result)`` is ``validated``.  By Theorem 4.2 a validated controller stabilises the plant
-    asymptotically (``N, N_p -> infinity``); for finite data the margin ``delta_N - gamma`` must
-    cover the estimation error (T §4.3, "Guaranteeing stability for a finite number of data").
-    """
-
-    gamma: float
-    rho: np.ndarray
-    X: object
-    validated: bool
-    w_peak: float
-    Delta_hat: np.ndarray
-    frequencies: np.ndarray
-    delta_N: float = None
-    case: str = "a"
-    unit_gain: bool = False
-    estimate: str = "periodic (3.15)"
-    n_experiments: int = 1
-    info: dict = field(default_factory=dict, repr=False)
-
-    def __bool__(self):
-        return bool(self.validated)
 
 
 def dc_rows(X, n):

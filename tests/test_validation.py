@@ -356,3 +356,19 @@ def test_orthonormal_basis_for_X(setup):
     res = validate_T(setup["K"], setup["exp"], L, delta_N=0.9)
     assert res.validated and np.isclose(L.unit_static_gain_row() @ res.rho, 1.0, atol=1e-8)
     assert not validate_T(5 * setup["K"], setup["exp"], L, delta_N=0.9).validated
+
+
+def test_validation_result_repr_and_plot(setup):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    res = ddmrc.validate(setup["K"], setup["exp"], structures.fir(7), delta_N=0.9)
+    text = repr(res)
+    assert text.startswith("ValidationResult(case a, periodic (3.15), check='all')")
+    assert f"gamma = {res.gamma:.4g} <= delta_N = 0.9" in text and "decided : at" in text
+    bad = validate_T(5 * setup["K"], setup["exp"], structures.fir(7), delta_N=0.9)
+    assert "not validated" in repr(bad) and "> delta_N = 0.9" in repr(bad)
+    ax = res.plot()
+    assert ax.get_xlabel() == "frequency [rad/s]" and len(ax.get_lines()) >= 3
+    assert np.isclose(max(ax.get_lines()[0].get_ydata()), res.gamma)
+    plt.close(ax.figure)
