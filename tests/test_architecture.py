@@ -8,7 +8,7 @@
   ``m._name`` on an imported ddmrc module, and no module calls a private method that a ddmrc class of another
   module defines (``obj._method`` with ``_method`` defined only elsewhere).
 * No function or class that a package of ddmrc exposes has the name of one of its submodules.
-* No module over 800 lines, except those of :data:`LONG_FILES` (which may only shrink).
+* No module over 800 lines.
 * Only the solver layer ``ddmrc/solve`` imports cvxpy.
 * Every module that the contributors page (``book/contributing.md``) names exists.
 """
@@ -33,12 +33,6 @@ FILES = sorted(PACKAGE.rglob("*.py"))
 
 MAX_LINES = 800
 
-#: Files over MAX_LINES today, with their line count: being split in issue 16. A count may only go down
-#: (lower it when a file shrinks; delete the entry when it is under MAX_LINES or gone).
-LONG_FILES = {
-    "ddmrc/validation.py": 825,
-    "ddmrc/structures.py": 805,
-}
 
 #: Modules that may import cvxpy besides the solver layer ddmrc/solve (bounds and stability were the last, now
 #: moved into it in issue 16). Keep it empty.
@@ -191,9 +185,8 @@ def test_no_name_shadows_a_submodule(package):
 
 def test_module_sizes():
     sizes = {_rel(p): len(p.read_text(encoding="utf-8").splitlines()) for p in FILES}
-    over = {f: n for f, n in sizes.items() if n > LONG_FILES.get(f, MAX_LINES)}
-    assert not over, (f"over {MAX_LINES} lines (split into a subpackage of focused modules; the files of "
-                      f"LONG_FILES may only shrink): {over}")
+    over = {f: n for f, n in sizes.items() if n > MAX_LINES}
+    assert not over, f"over {MAX_LINES} lines (split into a subpackage of focused modules): {over}"
 
 
 def test_only_the_solver_layer_imports_cvxpy():
