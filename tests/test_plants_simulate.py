@@ -51,6 +51,31 @@ def test_closed_loop_noise_seed_and_stop():
     assert closed_loop(LinearPlant(_plant().G), K, n=5).y.size == 5
 
 
+class _NanAt:
+    """A plant whose measurement is nan at sample ``k`` (a sensor dropout)."""
+    Ts = 1.0
+
+    def __init__(self, k):
+        self.k = k
+
+    def reset(self, seed=None):
+        self.t = 0
+        return 0.0
+
+    def step(self, u):
+        self.t += 1
+        return float("nan") if self.t == self.k else 0.5 * u
+
+
+def test_closed_loop_stops_at_a_non_finite_measurement_when_a_limit_is_given():
+    K = ddmrc.qtf([0.3], [1], 1.0)
+    r = np.ones(20)
+    run = closed_loop(_NanAt(5), K, r, stop=np.inf)           # no limit on the error, but nan is not an error
+    assert run.stopped == 5 and np.isnan(run.y[-1]) and run.y.size == 6
+    free = closed_loop(_NanAt(5), K, r)                       # without `stop` the loop runs on (nan propagates)
+    assert free.stopped is None and free.y.size == 20
+
+
 def test_state_space_controller_and_open_loop():
     K = ddmrc.qtf([0.4, -0.1], [1, -0.5], 1.0)
     Kss = control.tf2ss(K)

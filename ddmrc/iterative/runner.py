@@ -10,6 +10,7 @@ from scipy.signal import lfilter
 
 from ..exceptions import InputError, InputTypeError
 from ..plants.linear import LinearPlant, LTIFilter
+from ..plants.simulate import closed_loop
 from ..polynomials import polyadd, polymul, roots_q, trim_q
 from ..systems import qcoeffs
 
@@ -78,24 +79,14 @@ class Runner:
             return y, u
         if nominal:
             raise InputError("a noise-free evaluation needs a linear plant (ddmrc.plants.LinearPlant).")
-        # Not plants.closed_loop (which gives the same numbers, bit for bit, on Bindi3 and a stepped robot joint):
-        # its `stop` tests |reference - y| > stop, false for a nan measurement, so it would step the plant on
-        # with nan inputs where this loop stops at once.
-        f = LTIFilter(by, ay)
-        y = np.empty(n)
-        u = np.empty(n)
+        # The one sample-by-sample loop of ddmrc (plants.closed_loop) with K = C_y on -y and w at the plant input:
+        # u = w - C_y y. A measurement beyond y_limit or not finite, or a floating-point error, aborts the run.
         dd = np.zeros(n) if d is None else d
-        lim = self.y_limit
         try:
             with np.errstate(all="raise"):
-                ym = float(self.plant.reset(child))
-                for t in range(n):
-                    y[t] = ym + dd[t]
-                    if not np.isfinite(y[t]) or abs(y[t]) > lim:
-                        return None
-                    u[t] = w[t] - f.step(y[t])
-                    if t + 1 < n:
-                        ym = float(self.plant.step(u[t]))
+                run = closed_loop(self.plant, LTIFilter(by, ay), r=w, noise=dd, seed=child, stop=self.y_limit)
         except (OverflowError, FloatingPointError, ValueError):
             return None
-        return y, u
+        if run.stopped is not None:
+            return None
+        return run.y, run.u + w

@@ -82,8 +82,9 @@ def closed_loop(plant, controller, r=None, reference=None, *, n=None, noise=None
     seed : int, SeedSequence or Generator, optional
         Passed to ``plant.reset``.
     stop : float, optional
-        End the run at the first sample where ``|reference - y|`` exceeds ``stop`` (an unstable loop; a
-        safety limit).  The controller output of that sample is computed and returned.
+        End the run at the first sample where ``|reference - y|`` exceeds ``stop`` or is not finite (an
+        unstable loop; a safety limit; ``stop=numpy.inf`` stops at a non-finite measurement only).  The
+        controller output of that sample is computed and returned.
 
     Returns
     -------
@@ -120,7 +121,7 @@ def closed_loop(plant, controller, r=None, reference=None, *, n=None, noise=None
         y[t] = ym
         e = ref[t] - ym
         u1[t] = K.step(e)
-        if stop is not None and abs(e) > stop:
+        if stop is not None and not abs(e) <= stop:               # beyond the limit, or not finite
             return LoopRun(y[:t + 1], u1[:t + 1], t)
         if t + 1 < n:
             ym = plant.step(u1[t] if r is None else u1[t] + r[t])
