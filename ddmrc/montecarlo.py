@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from .exceptions import InputError, InputTypeError
 
-__all__ = ["run", "rng", "child_seed", "memory", "cache_dir", "binomial_interval"]
+__all__ = ["run", "rng", "seed_sequence", "child_seed", "memory", "cache_dir", "binomial_interval"]
 
 
 def _check_seed(seed, name="seed"):
@@ -64,6 +64,37 @@ def rng(seed=None):
     if isinstance(seed, np.random.Generator):
         return seed
     return np.random.default_rng(seed)
+
+
+def seed_sequence(seed=None):
+    """A seed as a :class:`numpy.random.SeedSequence`, from which independent streams are spawned.
+
+    Parameters
+    ----------
+    seed : int, numpy.random.SeedSequence, numpy.random.Generator or None
+        A SeedSequence is returned as it is; a generator gives the entropy of one draw from it (its stream
+        advances by one number); an int or None seeds a new SeedSequence (None: fresh entropy).
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        The sequence; ``seed_sequence(s).spawn(k)`` gives ``k`` independent children.
+
+    Notes
+    -----
+    Not in T: the companion of :func:`rng` for code that spawns one stream per experiment (the IFT runs of
+    :mod:`ddmrc.iterative`, where every plant experiment has its own noise).
+
+    Examples
+    --------
+    >>> seed_sequence(3).entropy
+    3
+    """
+    if isinstance(seed, np.random.SeedSequence):
+        return seed
+    if isinstance(seed, np.random.Generator):
+        return np.random.SeedSequence(int(seed.integers(2 ** 63)))
+    return np.random.SeedSequence(seed)
 
 
 def child_seed(seed, i, n_runs=None):

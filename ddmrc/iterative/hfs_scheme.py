@@ -4,13 +4,14 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import InputError
+from ..montecarlo import seed_sequence
 from ..polynomials import trim_q
 from .descent import Problem, descend
 from .gradient import admissible, deriv
 from .inputs import check_common, check_rho, check_scale, check_signal, desired_output, time_weights
 from .parameterisations import as_rational
 from .results import HFSResult
-from .runner import Runner, check_plant, seed_sequence
+from .runner import Runner, check_plant
 
 __all__ = ["hfs"]
 

@@ -9,6 +9,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import InputError, InputTypeError
+from ..montecarlo import seed_sequence
 from ..plants.linear import LinearPlant, LTIFilter
 from ..plants.simulate import closed_loop
 from ..polynomials import polyadd, polymul, roots_q, trim_q
@@ -30,15 +31,6 @@ def check_plant(plant):
         if not hasattr(plant, attr):
             raise InputTypeError(f"`plant` must follow the plant protocol (attributes Ts, reset(seed), step(u)); "
                                  f"{type(plant).__name__} has no `{attr}`.")
-
-
-def seed_sequence(seed):
-    """``seed`` (int, None, SeedSequence or Generator) as a :class:`numpy.random.SeedSequence`."""
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    if isinstance(seed, np.random.Generator):
-        return np.random.SeedSequence(int(seed.integers(2 ** 63)))
-    return np.random.SeedSequence(seed)
 
 
 class Runner:
