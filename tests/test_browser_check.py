@@ -6,6 +6,7 @@ not installed; the logic tests always run.
 """
 
 import importlib.util
+import json
 import shutil
 import struct
 import zlib
@@ -83,6 +84,16 @@ def test_check_links_static(tmp_path):
 
 def test_screenshot_name():
     assert bc.screenshot_name("notebooks/ch03_delay.html") == "notebooks_ch03_delay.png"
+
+
+def test_hidden_input_cells(tmp_path):
+    nb = {"cells": [{"cell_type": "code", "metadata": {"tags": ["hide-input"]}},
+                    {"cell_type": "code", "metadata": {}},
+                    {"cell_type": "markdown", "metadata": {"tags": ["hide-input"]}}]}
+    (tmp_path / "x.ipynb").write_text(json.dumps(nb), encoding="utf-8")
+    assert bc.hidden_input_cells("notebooks/x.html", notebooks=tmp_path) == 1
+    assert bc.hidden_input_cells("book/ch02.html", notebooks=tmp_path) is None
+    assert bc.hidden_input_cells("notebooks/missing.html", notebooks=tmp_path) is None
 
 
 # ------------------------------------------------------------------------------------------- browser

@@ -132,6 +132,17 @@ class _IdCollector(html.parser.HTMLParser):
                 self.ids.add(value)
 
 
+def hidden_input_cells(page, notebooks=Path(__file__).resolve().parents[1] / "notebooks"):
+    """How many code cells of the notebook behind ``page`` (``notebooks/X.html``) are tagged hide-input."""
+    if not page.startswith("notebooks/") or not page.endswith(".html"):
+        return None
+    source = notebooks / (page[len("notebooks/"):-len(".html")] + ".ipynb")
+    if not source.is_file():
+        return None
+    cells = json.loads(source.read_text(encoding="utf-8"))["cells"]
+    return sum(c["cell_type"] == "code" and "hide-input" in c.get("metadata", {}).get("tags", []) for c in cells)
+
+
 def static_ids(path):
     """The ``id`` attributes (and ``<a name>``) of an HTML file, parsed without a browser."""
     parser = _IdCollector()
@@ -237,6 +248,9 @@ async (timeoutMs) => {
     ids: Array.from(document.querySelectorAll('[id]')).map(e => e.id)
            .concat(Array.from(document.querySelectorAll('a[name]')).map(a => a.name)),
     // sphinxcontrib-bibtex writes "[]" for a citation whose entry is in no bibliography of the build
+    // code cells tagged hide-input: collapsed behind a "Show code cell source" toggle, closed on load
+    collapsed: document.querySelectorAll('details.hide.above-input').length,
+    collapsedOpen: document.querySelectorAll('details.hide.above-input[open]').length,
     emptyCitations: Array.from(document.querySelectorAll('.bibtex-citation'))
       .filter(e => !e.textContent.replace(/[\\[\\]\\s]/g, '')).map(e => e.id),
   };
@@ -427,6 +441,11 @@ def check_site(root, artefacts=None, screenshots=DEFAULT_SCREENSHOTS, chromium=N
             if dom["emptyCitations"]:
                 fail(f"{len(dom['emptyCitations'])} citations render empty ('[]'): their entries are in no "
                      "{bibliography} of the build")
+            tagged = hidden_input_cells(name)
+            if tagged is not None and (dom["collapsed"] != tagged or dom["collapsedOpen"]):
+                fail(f"{tagged} code cells are tagged hide-input, {dom['collapsed']} are collapsed on the page "
+                     f"({dom['collapsedOpen']} open on load)")
+            record.update(collapsed=dom["collapsed"])
             n_internal = 0
             for link in dom["links"]:
                 kind, rel, fragment = classify_url(link["url"], base)
