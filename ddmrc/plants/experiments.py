@@ -12,9 +12,9 @@ an int, a :class:`numpy.random.SeedSequence` or a :class:`numpy.random.Generator
 
 import numpy as np
 
+from .. import montecarlo
 from ..data import Experiment
 from ..exceptions import InputError
-from ..montecarlo import rng as _rng
 from ..signals import snr_noise_std
 from ..systems import as_tf, lsim, lsim_periodic, polyadd, polymul, qcoeffs, qtf, roots_q
 from .linear import LinearPlant, LTIFilter
@@ -101,7 +101,7 @@ def open_loop_experiment(plant, r, *, period=None, noise_std=None, snr=None, see
     constraint (3.6).  With ``period`` the data satisfy A5 exactly (no transient).
     """
     r = _check_periodic(r, period)
-    rng = _rng(seed)
+    rng = montecarlo.rng(seed)
     if isinstance(plant, LinearPlant):
         poles = roots_q(qcoeffs(plant.G)[1])
         if poles.size and np.any(np.abs(poles) > 1 + 1e-9):
@@ -171,7 +171,7 @@ def closed_loop_experiment(plant, controller, r, reference=None, *, period=None,
         raise InputError(f"`reference` must have the {r.size} samples of `r`, got {ref.size}.")
     if not np.all(np.isfinite(ref)):
         raise InputError("`reference` contains NaN or inf.")
-    rng = _rng(seed)
+    rng = montecarlo.rng(seed)
     Ts = plant.Ts
     K = as_tf(controller, Ts, "controller")
     if isinstance(plant, LinearPlant):

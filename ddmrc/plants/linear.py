@@ -4,8 +4,8 @@ import control
 import numpy as np
 from scipy.signal import lfilter
 
+from .. import montecarlo
 from ..exceptions import InputError
-from ..montecarlo import rng as _rng
 from ..systems import as_tf, check_noise_model, qcoeffs
 
 __all__ = ["LinearPlant", "LTIFilter", "StateSpaceFilter", "step_filter"]
@@ -228,7 +228,7 @@ class LinearPlant:
         s = self.noise_std if noise_std is None else noise_std
         if s == 0:
             return np.zeros(n)
-        e = _rng(rng).normal(0.0, s, n + warmup)
+        e = montecarlo.rng(rng).normal(0.0, s, n + warmup)
         return lfilter(*self._h, e)[warmup:]
 
     def simulate(self, u, *, noise_std=None, seed=None):
@@ -267,7 +267,7 @@ class LinearPlant:
         """
         self._fg = LTIFilter(*self._g)
         self._fh = LTIFilter(*self._h)
-        self._rng = _rng(seed)
+        self._rng = montecarlo.rng(seed)
         return self._meas_noise()
 
     def _meas_noise(self):
