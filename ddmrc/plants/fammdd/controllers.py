@@ -127,14 +127,11 @@ def linearized(params=None, ltilde=None, Ts=None, channel="alpha"):
     The model behind the measured FRF of T Fig. 2.9 ("the first anti-resonance and resonance are
     situated around 150 rad/s"); the designs use only the data.
     """
-    P = FammddParameters() if params is None else params
-    Ts = P.Ts if Ts is None else float(Ts)
-    A, B, C = P.state_space(ltilde, channel)
-    Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, np.zeros((1, 1))), Ts, "zoh")
-    num, den = ss2tf(Ad, Bd, Cd, Dd)
+    sys = linearized_ss(params, ltilde, Ts, channel)
+    num, den = ss2tf(sys.A, sys.B, sys.C, sys.D)
     num = np.asarray(num[0], dtype=float)
     num[np.abs(num) < 1e-14 * np.abs(num).max()] = 0.0
-    return qtf(num, np.asarray(den, dtype=float), Ts)
+    return qtf(num, np.asarray(den, dtype=float), sys.dt)
 
 
 def linearized_ss(params=None, ltilde=None, Ts=None, channel="alpha"):
